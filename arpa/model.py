@@ -1,0 +1,204 @@
+"""The arm as data: a modified (Craig) D-H table, joint limits, home pose and servo calibration.
+
+Each parameter set is a TOML file in ``data/arms/``; ``load_arm(name)`` reads one. Lengths are metres and
+angles radians once loaded (the files use degrees for readability). A student adds a measured arm by
+copying ``data/arms/arpa2018.toml`` to ``data/arms/<name>.toml`` and editing it; setting the environment
+variable ``ARPA_ARM=<name>`` makes every lesson use it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+ARMS_DIR = REPO_ROOT / "data" / "arms"
+DEFAULT_ARM = "arpa2018"
+N_JOINTS = 5
+
+
+class ArmFileError(ValueError):
+    """A parameter file is missing, unreadable or malformed."""
+
+
+@dataclass(frozen=True)
+class Servo:
+    """Hobby-servo calibration of one joint: pulse width (us) = center_us + direction * us_per_rad * q."""
+
+    pin: int
+    center_us: float
+    us_per_rad: float
+    direction: int
+    speed_deg_s: float
+    model: str = ""
+
+    def to_us(self, q):
+        """Joint angle(s) in radians -> pulse width(s) in microseconds (float)."""
+        return self.center_us + self.direction * self.us_per_rad * np.asarray(q, dtype=float)
+
+    def to_rad(self, us):
+        """Pulse width(s) in microseconds -> joint angle(s) in radians."""
+        return (np.asarray(us, dtype=float) - self.center_us) / (self.direction * self.us_per_rad)
+
+    @property
+    def speed_us_s(self) -> float:
+        """Default speed limit in microseconds of pulse width per second."""
+        return math.radians(self.speed_deg_s) * self.us_per_rad
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """One parameter set. D-H arrays have 6 rows: the five joints, then the fixed tool (pointer tip).
+
+    Row i gives T_{i-1,i} = Rx(alpha[i]) Tx(a[i]) Rz(q_i + theta_offset[i]) Tz(d[i]) (q = 0 for the tool).
+    """
+
+    name: str
+    description: str
+    joint_names: tuple[str, ...]
+    alpha: np.ndarray  # (6,) rad
+    a: np.ndarray  # (6,) m
+    d: np.ndarray  # (6,) m
+    theta_offset: np.ndarray  # (6,) rad
+    joint_limits: np.ndarray  # (5, 2) rad, [lower, upper]
+    home: np.ndarray  # (5,) rad
+    servos: tuple[Servo, ...]
+    body: dict = field(default_factory=dict)
+    source: Path | None = None
+
+    @property
+    def reach(self) -> float:
+        """Sum of the link lengths from the shoulder axis to the tip, in metres."""
+        return float(np.sum(self.a[2:]))
+
+    def pulse_limits_us(self) -> np.ndarray:
+        """(5, 2) pulse-width limits in microseconds, [low, high], from the joint limits."""
+        ends = np.array([s.to_us(lim) for s, lim in zip(self.servos, self.joint_limits)])
+        return np.sort(ends, axis=1)
+
+    def within_limits(self, q, tol: float = 1e-12) -> np.ndarray:
+        """True where every joint of q (..., 5) lies inside its limits (with a tolerance in radians)."""
+        q = np.asarray(q, dtype=float)
+        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        return np.all((q >= lo - tol) & (q <= hi + tol), axis=-1)
+
+
+def available_arms() -> list[str]:
+    """Names of the parameter sets in ``data/arms/``."""
+    return sorted(p.stem for p in ARMS_DIR.glob("*.toml"))
+
+
+def load_arm(name: str | os.PathLike | None = None) -> ArmModel:
+    """Load a parameter set by name (a file in ``data/arms/``) or by path to a TOML file.
+
+    With no name, ``$ARPA_ARM`` or ``"arpa2018"``.
+    """
+    if name is None:
+        name = os.environ.get("ARPA_ARM", DEFAULT_ARM)
+    path = Path(name)
+    if path.suffix != ".toml":
+        path = ARMS_DIR / f"{name}.toml"
+        if not path.exists():
+            raise ArmFileError(
+                f"unknown arm {str(name)!r}: no file {path}. Known arms: {', '.join(available_arms())}"
+            )
+    elif not path.exists():
+        raise ArmFileError(f"arm file {path} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ArmFileError(f"{path}: not valid TOML ({exc})") from exc
+    return parse_arm(data, source=path)
+
+
+def _number(table: dict, key: str, where: str) -> float:
+    if key not in table:
+        raise ArmFileError(f"{where}: missing '{key}'")
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ArmFileError(f"{where}: '{key}' must be a finite number, got {value!r}")
+    return float(value)
+
+
+def parse_arm(data: dict, source: Path | None = None) -> ArmModel:
+    """Build an ArmModel from the parsed contents of a parameter file, checking every field."""
+    where = str(source or "arm data")
+    joints = data.get("joints")
+    if not isinstance(joints, list) or len(joints) != N_JOINTS:
+        got = len(joints) if isinstance(joints, list) else "none"
+        raise ArmFileError(f"{where}: needs exactly {N_JOINTS} [[joints]] tables, got {got}")
+    tool = data.get("tool")
+    if not isinstance(tool, dict):
+        raise ArmFileError(f"{where}: missing the [tool] table (the pointer tip's D-H row)")
+    rows, limits, servos, names = [], [], [], []
+    for i, joint in enumerate(joints):
+        w = f"{where}: joint {i + 1}"
+        rows.append([_number(joint, k, w) for k in ("alpha", "a", "d", "theta_offset")])
+        lim = joint.get("limits_deg")
+        if not (isinstance(lim, list) and len(lim) == 2):
+            raise ArmFileError(f"{w}: 'limits_deg' must be [lower, upper] in degrees")
+        lo, hi = (_number({"v": v}, "v", f"{w} limits_deg") for v in lim)
+        if not lo < hi:
+            raise ArmFileError(f"{w}: lower limit {lo} must be below upper limit {hi}")
+        limits.append([math.radians(lo), math.radians(hi)])
+        s = joint.get("servo")
+        if not isinstance(s, dict):
+            raise ArmFileError(f"{w}: missing its 'servo' table")
+        direction = int(_number(s, "direction", f"{w} servo"))
+        if direction not in (1, -1):
+            raise ArmFileError(f"{w} servo: 'direction' must be 1 or -1, got {direction}")
+        servo = Servo(
+            pin=int(_number(s, "pin", f"{w} servo")),
+            center_us=_number(s, "center_us", f"{w} servo"),
+            us_per_rad=_number(s, "us_per_rad", f"{w} servo"),
+            direction=direction,
+            speed_deg_s=_number(s, "speed_deg_s", f"{w} servo"),
+            model=str(s.get("model", "")),
+        )
+        if servo.us_per_rad <= 0 or servo.speed_deg_s <= 0:
+            raise ArmFileError(f"{w} servo: 'us_per_rad' and 'speed_deg_s' must be positive")
+        servos.append(servo)
+        names.append(str(joint.get("name", f"joint{i + 1}")))
+    rows.append([_number(tool, k, f"{where}: tool") for k in ("alpha", "a", "d", "theta_offset")])
+    dh = np.array(rows)
+    home_deg = data.get("home_deg", [0.0] * N_JOINTS)
+    if not (isinstance(home_deg, list) and len(home_deg) == N_JOINTS):
+        raise ArmFileError(f"{where}: 'home_deg' must list {N_JOINTS} angles")
+    home = np.radians([_number({"v": v}, "v", f"{where}: home_deg") for v in home_deg])
+    joint_limits = np.array(limits)
+    if not np.all((home >= joint_limits[:, 0]) & (home <= joint_limits[:, 1])):
+        raise ArmFileError(f"{where}: the home pose lies outside the joint limits")
+    return ArmModel(
+        name=str(data.get("name", source.stem if source else "arm")),
+        description=str(data.get("description", "")),
+        joint_names=tuple(names),
+        alpha=np.radians(dh[:, 0]),
+        a=dh[:, 1],
+        d=dh[:, 2],
+        theta_offset=np.radians(dh[:, 3]),
+        joint_limits=joint_limits,
+        home=home,
+        servos=tuple(servos),
+        body=dict(data.get("body", {})),
+        source=source,
+    )
+
+
+def check_joint_vector(q, name: str = "q") -> np.ndarray:
+    """Return q as a float array of shape (..., 5), or raise ValueError saying what is wrong."""
+    try:
+        arr = np.asarray(q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numbers (radians), got {q!r}") from exc
+    if arr.ndim == 0 or arr.shape[-1] != N_JOINTS:
+        raise ValueError(
+            f"{name} must have {N_JOINTS} joint angles (radians) in its last axis, got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values: {arr}")
+    return arr

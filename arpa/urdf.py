@@ -1,0 +1,226 @@
+"""Generate the URDF of a parameter set from its D-H table: ``python -m arpa urdf`` writes ``urdf/<name>.urdf``.
+
+Link frames are the D-H frames (link k = frame k, joint k rotates about its z axis), so the URDF and
+``arpa.kinematics`` describe the same arm. Geometry is primitive boxes and cylinders that look like the arm:
+aluminium brackets, dark servo bodies, a light pointer; nothing is red, because the camera looks for red.
+Masses are hobby-servo masses (40-60 g) and bracket masses from the file's [body] table, with inertias
+computed from the boxes.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from arpa.model import REPO_ROOT, ArmModel, available_arms, load_arm
+
+URDF_DIR = REPO_ROOT / "urdf"
+TIP_LINK = "tip"
+MATERIALS = {
+    "aluminium": (0.72, 0.74, 0.78, 1.0),
+    "servo": (0.12, 0.14, 0.22, 1.0),
+    "pointer": (0.92, 0.92, 0.86, 1.0),
+}
+SERVO_TORQUE_NM = 1.0  # a standard-size hobby servo's stall torque, about 10 kgf cm
+
+
+def _fmt(values) -> str:
+    out = []
+    for v in np.atleast_1d(values):
+        v = float(v)
+        out.append("0" if abs(v) < 1e-15 else repr(v))
+    return " ".join(out)
+
+
+def _rpy(R: np.ndarray) -> np.ndarray:
+    """URDF roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix."""
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.cos(pitch) > 1e-9:
+        roll = math.atan2(R[2, 1], R[2, 2])
+        yaw = math.atan2(R[1, 0], R[0, 0])
+    else:  # gimbal lock: put everything in roll
+        roll = math.atan2(-R[1, 2], R[1, 1])
+        yaw = 0.0
+    return np.array([roll, pitch, yaw])
+
+
+def _rot_x(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_z(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _joint_origin(arm: ArmModel, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fixed part of D-H row i, Rx(alpha) Tx(a) Rz(offset) Tz(d), as (xyz, R)."""
+    Rx = _rot_x(arm.alpha[i])
+    R = Rx @ _rot_z(arm.theta_offset[i])
+    xyz = np.array([arm.a[i], 0.0, 0.0]) + Rx @ np.array([0.0, 0.0, arm.d[i]])
+    return xyz, R
+
+
+def _frame_along(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Rotation whose x axis is along v and whose z axis is as close to `axis` as possible."""
+    x = v / np.linalg.norm(v)
+    z = axis - np.dot(axis, x) * x
+    if np.linalg.norm(z) < 1e-9:
+        z = np.array([0.0, 1.0, 0.0]) - x[1] * x
+    z = z / np.linalg.norm(z)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+class _Box:
+    """A box shape on a link: centre (m) and rotation in the link frame, size (m), mass (kg), material."""
+
+    def __init__(self, center, R, size, mass, material, cylinder=False):
+        self.center, self.R, self.size = np.asarray(center, float), np.asarray(R, float), np.asarray(size, float)
+        self.mass, self.material, self.cylinder = mass, material, cylinder
+
+    def inertia(self) -> np.ndarray:
+        """Inertia about the box's centre, in the link frame (kg m^2)."""
+        x, y, z = self.size
+        m = self.mass
+        if self.cylinder:  # along x, radius y/2
+            r2 = (y / 2) ** 2
+            local = np.diag([m * r2 / 2, m * (3 * r2 + x * x) / 12, m * (3 * r2 + x * x) / 12])
+        else:
+            local = np.diag([m * (y * y + z * z), m * (x * x + z * z), m * (x * x + y * y)]) / 12
+        return self.R @ local @ self.R.T
+
+    def geometry(self) -> str:
+        if self.cylinder:  # URDF cylinders run along z: turn it onto x
+            return f'<cylinder radius="{_fmt(self.size[1] / 2)}" length="{_fmt(self.size[0])}"/>'
+        return f'<box size="{_fmt(self.size)}"/>'
+
+    def origin(self) -> str:
+        R = self.R @ np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]]) if self.cylinder else self.R
+        return f'<origin xyz="{_fmt(self.center)}" rpy="{_fmt(_rpy(R))}"/>'
+
+
+def _inertial(shapes: list[_Box]) -> str:
+    mass = sum(s.mass for s in shapes)
+    com = sum(s.mass * s.center for s in shapes) / mass
+    inertia = np.zeros((3, 3))
+    for s in shapes:
+        r = s.center - com
+        inertia += s.inertia() + s.mass * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+    i = inertia
+    return (
+        f'    <inertial>\n      <origin xyz="{_fmt(com)}" rpy="0 0 0"/>\n      <mass value="{_fmt(mass)}"/>\n'
+        f'      <inertia ixx="{_fmt(i[0, 0])}" ixy="{_fmt(i[0, 1])}" ixz="{_fmt(i[0, 2])}" '
+        f'iyy="{_fmt(i[1, 1])}" iyz="{_fmt(i[1, 2])}" izz="{_fmt(i[2, 2])}"/>\n    </inertial>\n'
+    )
+
+
+def _link(name: str, shapes: list[_Box]) -> str:
+    body = _inertial(shapes)
+    for s in shapes:
+        for tag in ("visual", "collision"):
+            mat = f'\n      <material name="{s.material}"/>' if tag == "visual" else ""
+            body += f"    <{tag}>\n      {s.origin()}\n      <geometry>{s.geometry()}</geometry>{mat}\n    </{tag}>\n"
+    return f'  <link name="{name}">\n{body}  </link>\n'
+
+
+def _shapes(arm: ArmModel) -> list[list[_Box]]:
+    """Shapes of base_link and links 1..5, each in its own link frame."""
+    b = arm.body
+    plate = np.array(b.get("base_plate", [0.10, 0.10, 0.01]))
+    width, wall = b.get("link_width", 0.03), b.get("link_thickness", 0.004)
+    servo_size = np.array(b.get("servo_size", [0.04, 0.02, 0.038]))
+    servo_mass = b.get("servo_mass", [0.05] * 5)
+    bracket_mass = b.get("bracket_mass", 0.015)
+    eye = np.eye(3)
+    base_servo_z = plate[2] + servo_size[2] / 2
+    links = [[
+        _Box([0, 0, plate[2] / 2], eye, plate, 0.3, "aluminium"),
+        _Box([0, 0, base_servo_z], eye, [servo_size[0], servo_size[1], servo_size[2]], servo_mass[0], "servo"),
+    ]]
+    for k in range(1, 6):  # link k lives in D-H frame k; the next frame is joint k+1 (or the tool)
+        xyz, R = _joint_origin(arm, k)
+        shapes = []
+        if k == 1:  # a turntable column from the base servo's top up to frame 1
+            bottom = plate[2] + servo_size[2] - arm.d[0]
+            if bottom < -1e-3:
+                shapes.append(_Box([0, 0, bottom / 2], eye, [width, width, -bottom], bracket_mass, "aluminium"))
+        length = float(np.linalg.norm(xyz))
+        if k < 5:
+            if length > 1e-3:
+                Rb = _frame_along(xyz, R[:, 2])
+                shapes.append(_Box(xyz / 2, Rb, [length, wall, width], bracket_mass, "aluminium"))
+            shapes.append(_Box(xyz, R, servo_size, servo_mass[k], "servo"))
+        else:  # the pointer: a thin rod to the tip
+            radius = b.get("pointer_radius", 0.003)
+            rod = [length, 2 * radius, 2 * radius]
+            shapes.append(_Box(xyz / 2, _frame_along(xyz, R[:, 2]), rod, b.get("pointer_mass", 0.005), "pointer", True))
+        if not shapes or all(s.mass <= 0 for s in shapes):
+            shapes.append(_Box([0, 0, 0], eye, [0.01, 0.01, 0.01], 0.005, "aluminium"))
+        links.append(shapes)
+    return links
+
+
+def urdf_text(arm: ArmModel) -> str:
+    """The URDF of an arm as a string."""
+    shapes = _shapes(arm)
+    names = ["base_link"] + [f"link{k}" for k in range(1, 6)]
+    out = [
+        '<?xml version="1.0"?>\n',
+        f"<!-- Generated from data/arms/{arm.name}.toml by `python -m arpa urdf`. Do not edit by hand. -->\n",
+        f'<robot name="{arm.name}">\n',
+    ]
+    for mat, rgba in MATERIALS.items():
+        out.append(f'  <material name="{mat}"><color rgba="{_fmt(rgba)}"/></material>\n')
+    for k, name in enumerate(names):
+        out.append(_link(name, shapes[k]))
+    for i in range(5):
+        xyz, R = _joint_origin(arm, i)
+        lo, hi = arm.joint_limits[i]
+        velocity = math.radians(arm.servos[i].speed_deg_s)
+        out.append(
+            f'  <joint name="{arm.joint_names[i]}" type="revolute">\n'
+            f'    <parent link="{names[i]}"/>\n    <child link="{names[i + 1]}"/>\n'
+            f'    <origin xyz="{_fmt(xyz)}" rpy="{_fmt(_rpy(R))}"/>\n    <axis xyz="0 0 1"/>\n'
+            f'    <limit lower="{_fmt(lo)}" upper="{_fmt(hi)}" effort="{_fmt(SERVO_TORQUE_NM)}" velocity="{_fmt(velocity)}"/>\n'
+            f"  </joint>\n"
+        )
+    xyz, R = _joint_origin(arm, 5)
+    out.append(  # a massless tip would get pybullet's default 1 kg: give it a gram
+        f'  <link name="{TIP_LINK}">\n    <inertial>\n      <mass value="0.001"/>\n'
+        f'      <inertia ixx="1e-09" ixy="0" ixz="0" iyy="1e-09" iyz="0" izz="1e-09"/>\n    </inertial>\n  </link>\n'
+    )
+    out.append(
+        f'  <joint name="tip_fixed" type="fixed">\n    <parent link="link5"/>\n    <child link="{TIP_LINK}"/>\n'
+        f'    <origin xyz="{_fmt(xyz)}" rpy="{_fmt(_rpy(R))}"/>\n  </joint>\n'
+    )
+    out.append("</robot>\n")
+    return "".join(out)
+
+
+def urdf_path(arm: ArmModel | str) -> Path:
+    """Where the committed URDF of an arm lives: urdf/<name>.urdf."""
+    name = arm if isinstance(arm, str) else arm.name
+    return URDF_DIR / f"{name}.urdf"
+
+
+def write_all() -> list[Path]:
+    """Write urdf/<name>.urdf for every parameter set in data/arms/; returns the paths."""
+    URDF_DIR.mkdir(exist_ok=True)
+    paths = []
+    for name in available_arms():
+        path = urdf_path(name)
+        path.write_text(urdf_text(load_arm(name)))
+        paths.append(path)
+    return paths
+
+
+def main():
+    for path in write_all():
+        print(f"wrote {path.relative_to(REPO_ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
