@@ -1,0 +1,36 @@
+# One command each: `make demo` (set up, then run the full loop on the simulated arm) and
+# `make test` (set up, install system packages when root, then run every test and every notebook).
+VENV ?= .venv
+PY := $(VENV)/bin/python
+NOTEBOOK_CELL_TIMEOUT ?= 300
+
+.PHONY: setup system-packages demo test test-package test-notebooks firmware urdf bench clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: environment.txt pyproject.toml
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -r environment.txt
+	$(VENV)/bin/pip install -q --no-deps -e .
+	touch $@
+
+system-packages:
+	bash scripts/install_system_packages.sh
+
+demo: setup
+	$(PY) -m arpa demo
+
+test: setup system-packages test-package test-notebooks
+
+test-package: setup
+	ARPA_RUNNING_AS_TEST=1 $(VENV)/bin/pytest tests
+
+test-notebooks: setup
+	ARPA_RUNNING_AS_TEST=1 $(VENV)/bin/pytest --nbmake --nbmake-timeout=$(NOTEBOOK_CELL_TIMEOUT) notebooks
+
+urdf: setup
+	$(PY) -m arpa urdf
+
+clean:
+	rm -rf $(VENV) .pytest_cache
