@@ -1,0 +1,313 @@
+"""The digital twin: the arm's URDF in pybullet, on a table, with red marker discs and a webcam.
+
+``Twin`` is an ``ArmInterface``: commands are checked with ``command_pulses`` and run through the same
+motion law as the firmware (``arpa.motion.ServoStepper``, integer microseconds, one frame every 20 ms);
+each frame the joints are set to the angles those pulses mean (``pulses_to_angles``).
+
+Joints are driven kinematically by default (``drive="kinematic"``: ``resetJointState`` every frame), so the
+twin is exactly the motion law, frame by frame, and its tip is exactly the model's FK. ``drive="position"``
+instead runs pybullet's stiff position controller against gravity (4 ms physics steps, servo torque
+1 N m); it lags the motion law by up to a frame (``tests/test_sim.py`` measures it), which a pointer that
+is only ever commanded to where the servos are told to be does not need. Collisions are not simulated.
+
+Simulated time (``now()``) advances only with ``step()`` / ``wait_until_still()``, as fast as the computer
+goes; with ``realtime=True`` it follows the wall clock instead. Base frame = pybullet world frame (metres).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
+
+from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles
+from arpa.mirror import Trajectory
+from arpa.model import ArmModel, load_arm
+from arpa.motion import FRAME_MS, ServoStepper
+from arpa.sim_camera import CameraConfig, Light, SimCamera
+from arpa.urdf import urdf_path
+
+__all__ = ["Twin", "CameraConfig", "Light", "SimCamera", "MARKER_RED", "TABLE_SIZE", "TABLE_CENTER"]
+
+MARKER_RED = (0.85, 0.05, 0.05)
+TABLE_SIZE = (0.6, 0.6)  # metres, x by y
+TABLE_CENTER = (0.15, 0.0)  # in front of the arm: covers 2018's 0.19 x 0.26 m rig and more
+TABLE_THICKNESS = 0.02
+TABLE_RGB = (0.78, 0.77, 0.74)  # light grey, nothing like red
+DISC_THICKNESS = 0.0005
+TIP_LINK = 5  # pybullet link index of the tip (links 0..4 = link1..link5)
+PHYSICS_STEP_S = 0.004
+SERVO_TORQUE_NM = 1.0
+
+
+class Twin(ArmInterface):
+    """The simulated arm. Angles in radians (model joint order), positions in metres, base frame."""
+
+    def __init__(
+        self,
+        arm: ArmModel | str | None = None,
+        table_z: float = 0.0,
+        camera: CameraConfig | None = None,
+        gui: bool = False,
+        realtime: bool = False,
+        drive: str = "kinematic",
+        table_size=TABLE_SIZE,
+        table_center=TABLE_CENTER,
+    ):
+        self.model = arm if isinstance(arm, ArmModel) else load_arm(arm)
+        if drive not in ("kinematic", "position"):
+            raise ValueError(f"drive must be 'kinematic' or 'position', got {drive!r}")
+        self.drive, self.realtime, self.table_z = drive, bool(realtime), float(table_z)
+        self.table_size = (float(table_size[0]), float(table_size[1]))
+        self.table_center = (float(table_center[0]), float(table_center[1]))
+        self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        c = self._client
+        c.setGravity(0, 0, -9.81)
+        c.setTimeStep(PHYSICS_STEP_S)
+        self.robot = c.loadURDF(str(urdf_path(self.model)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+        self._joints = list(range(5))
+        for j in self._joints:  # no default velocity motors fighting the kinematic drive
+            c.setJointMotorControl2(self.robot, j, p.VELOCITY_CONTROL, force=0)
+        self._table = self._box(
+            (*self.table_center, self.table_z - TABLE_THICKNESS / 2),
+            (self.table_size[0], self.table_size[1], TABLE_THICKNESS),
+            TABLE_RGB,
+        )
+        self._markers: dict[int, tuple[float, float]] = {}
+        self.camera = SimCamera(c, camera)
+        speeds = [int(round(s.speed_us_s)) for s in self.model.servos]
+        home_us = command_pulses(self.model, self.model.home)
+        self._stepper = ServoStepper(home_us, speeds)
+        self._t_ms = 0
+        self._wall0 = time.monotonic()
+        self.trajectory = Trajectory()
+        self._apply(home_us, reset=True)
+        self.trajectory.append(0.0, self._q)
+
+    # --- ArmInterface -------------------------------------------------------------------------------
+    def move_to(self, q, duration: float | None = None) -> float:
+        duration_ms = 0
+        if duration is not None:
+            if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
+                raise ValueError(f"duration must be a non-negative number of seconds, got {duration!r}")
+            duration_ms = int(round(duration * 1000))
+        pulses = command_pulses(self.model, q)  # raises before anything moves
+        self._catch_up()
+        return self._stepper.move(pulses, duration_ms) / 1000.0
+
+    def positions(self) -> np.ndarray:
+        self._catch_up()
+        return self._q.copy()
+
+    def is_moving(self) -> bool:
+        self._catch_up()
+        return self._stepper.moving
+
+    def wait_until_still(self, timeout: float = 10.0) -> None:
+        """Advance simulated time frame by frame until the move ends (TimeoutError after timeout s of it)."""
+        self._catch_up()
+        end_ms = self._t_ms + int(round(timeout * 1000))
+        while self._stepper.moving:
+            next_frame = self._next_frame_ms()
+            if next_frame > end_ms:
+                raise TimeoutError(f"the twin was still moving after {timeout} s of simulated time")
+            if self.realtime:
+                time.sleep(max(0.0, self._wall0 + next_frame / 1000 - time.monotonic()))
+                self._catch_up()
+            else:
+                self._advance_to(next_frame)
+
+    def step(self, seconds: float) -> None:
+        """Advance simulated time by `seconds` (running every 20 ms servo frame in between)."""
+        if not (math.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"seconds must be a non-negative number, got {seconds!r}")
+        if self.realtime:
+            time.sleep(seconds)
+            self._catch_up()
+        else:
+            self._advance_to(self._t_ms + int(round(seconds * 1000)))
+
+    def now(self) -> float:
+        self._catch_up()
+        return self._t_ms / 1000.0
+
+    def stop(self) -> None:
+        self._catch_up()
+        self._stepper.stop()
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
+
+    # --- twin extras -------------------------------------------------------------------------------
+    @property
+    def client(self) -> BulletClient:
+        """The pybullet client (for students who want to poke at the simulation)."""
+        if self._client is None:
+            raise RuntimeError("this twin is closed")
+        return self._client
+
+    @property
+    def pulses(self) -> np.ndarray:
+        """The pulse widths (us) the simulated servos get in the current frame."""
+        return self._stepper.current.copy()
+
+    def reset(self, q) -> None:
+        """Teleport the joints to q (checked like a command) with no motion: for set-ups, not control."""
+        pulses = command_pulses(self.model, q)
+        self._stepper = ServoStepper(pulses, self._stepper.speed)
+        self._apply(pulses, reset=True)
+        self.trajectory.append(self._t_ms / 1000.0, self._q)
+
+    def joint_angles(self) -> np.ndarray:
+        """The simulated joints' angles (5,) radians as pybullet has them (= positions() when kinematic)."""
+        return np.array([s[0] for s in self.client.getJointStates(self.robot, self._joints)])
+
+    def link_frames(self) -> np.ndarray:
+        """(6, 4, 4) base-frame poses of link1..link5 and the tip from pybullet (compare kinematics.joint_frames)."""
+        out = np.zeros((6, 4, 4))
+        for i, state in enumerate(self.client.getLinkStates(self.robot, list(range(6)), computeForwardKinematics=True)):
+            out[i, :3, :3] = np.reshape(self.client.getMatrixFromQuaternion(state[5]), (3, 3))
+            out[i, :3, 3] = state[4]
+            out[i, 3, 3] = 1.0
+        return out
+
+    def tip_position(self) -> np.ndarray:
+        """The pointer tip (3,) metres in the base frame, from pybullet's link state."""
+        state = self.client.getLinkState(self.robot, TIP_LINK, computeForwardKinematics=True)
+        return np.array(state[4])
+
+    # --- markers ------------------------------------------------------------------------------------
+    def add_marker(self, xy, radius: float = 0.0075, rgb=MARKER_RED) -> int:
+        """Put a flat red disc (visual only, no collision) on the table top at xy (m); returns its id."""
+        return self.add_disc(xy, radius, rgb)
+
+    def add_disc(self, xy, radius: float, rgb) -> int:
+        """A flat disc of any colour on the table (e.g. orange, pink, dark-red distractors); returns its id."""
+        xy = self._check_on_table(xy, radius)
+        if len(rgb) != 3 or not all(0.0 <= float(v) <= 1.0 for v in rgb):
+            raise ValueError(f"rgb must be three numbers in 0..1, got {rgb!r}")
+        c = self.client
+        shape = c.createVisualShape(
+            p.GEOM_CYLINDER, radius=radius, length=DISC_THICKNESS, rgbaColor=[*map(float, rgb), 1.0], specularColor=[0, 0, 0]
+        )
+        body = c.createMultiBody(baseMass=0, baseVisualShapeIndex=shape, basePosition=self._disc_position(xy))
+        self._markers[body] = (xy, float(radius))
+        return body
+
+    def move_marker(self, marker_id: int, xy) -> None:
+        """Move a marker or disc to xy (m) on the table."""
+        _, radius = self._marker(marker_id)
+        xy = self._check_on_table(xy, radius)
+        self.client.resetBasePositionAndOrientation(marker_id, self._disc_position(xy), [0, 0, 0, 1])
+        self._markers[marker_id] = (xy, radius)
+
+    def remove_marker(self, marker_id: int) -> None:
+        self._marker(marker_id)
+        self.client.removeBody(marker_id)
+        del self._markers[marker_id]
+
+    def marker_position(self, marker_id: int) -> np.ndarray:
+        """Centre of a marker's top face (3,) metres in the base frame."""
+        xy, _ = self._marker(marker_id)
+        return np.array([xy[0], xy[1], self.table_z + DISC_THICKNESS])
+
+    @property
+    def markers(self) -> dict[int, tuple[float, float]]:
+        """{id: (x, y)} of every marker and disc on the table."""
+        return {k: v[0] for k, v in self._markers.items()}
+
+    def on_table(self, xy, radius: float = 0.0) -> bool:
+        """True if a disc of `radius` centred at xy (m) lies wholly on the table top."""
+        x, y = xy
+        hx, hy = self.table_size[0] / 2 - radius, self.table_size[1] / 2 - radius
+        return abs(x - self.table_center[0]) <= hx and abs(y - self.table_center[1]) <= hy
+
+    # --- internals ----------------------------------------------------------------------------------
+    def _box(self, center, size, rgb) -> int:
+        c = self.client
+        half = [s / 2 for s in size]
+        vis = c.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[*rgb, 1.0], specularColor=[0, 0, 0])
+        col = c.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        return c.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis, basePosition=center)
+
+    def _check_on_table(self, xy, radius):
+        try:
+            x, y = (float(v) for v in xy)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"xy must be two numbers (metres, base frame), got {xy!r}") from exc
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"xy must be finite, got {xy!r}")
+        if not (math.isfinite(radius) and 0 < radius < 0.1):
+            raise ValueError(f"radius must be between 0 and 0.1 m, got {radius!r}")
+        if not self.on_table((x, y), radius):
+            (cx, cy), (sx, sy) = self.table_center, self.table_size
+            raise ValueError(
+                f"a disc of radius {radius * 1000:.1f} mm at ({x:.3f}, {y:.3f}) m is off the table "
+                f"(x {cx - sx / 2:.3f}..{cx + sx / 2:.3f}, y {cy - sy / 2:.3f}..{cy + sy / 2:.3f} m); nothing placed"
+            )
+        return (x, y)
+
+    def _disc_position(self, xy):
+        return [xy[0], xy[1], self.table_z + DISC_THICKNESS / 2]
+
+    def _marker(self, marker_id):
+        if marker_id not in self._markers:
+            raise KeyError(f"no marker with id {marker_id}; markers: {sorted(self._markers)}")
+        return self._markers[marker_id]
+
+    def _next_frame_ms(self) -> int:
+        return (self._t_ms // FRAME_MS + 1) * FRAME_MS
+
+    def _catch_up(self) -> None:
+        if self.realtime:
+            self._advance_to(int((time.monotonic() - self._wall0) * 1000))
+
+    def _advance_to(self, t_ms: int) -> None:
+        while self._next_frame_ms() <= t_ms:
+            self._t_ms = self._next_frame_ms()
+            self._apply(self._stepper.frame())
+            self.trajectory.append(self._t_ms / 1000.0, self._q)
+        self._t_ms = max(self._t_ms, t_ms)
+
+    def _apply(self, pulses, reset: bool = False) -> None:
+        """Drive the joints to the angles the pulses mean, for one 20 ms frame."""
+        self._q = pulses_to_angles(self.model, pulses)
+        c = self.client
+        if self.drive == "kinematic" or reset:
+            for j, qj in zip(self._joints, self._q):
+                c.resetJointState(self.robot, j, float(qj), 0.0)
+        if self.drive == "position":
+            c.setJointMotorControlArray(
+                self.robot, self._joints, p.POSITION_CONTROL, targetPositions=self._q.tolist(),
+                forces=[SERVO_TORQUE_NM] * 5, positionGains=[0.5] * 5, velocityGains=[1.0] * 5,
+            )
+            if not reset:
+                for _ in range(round(FRAME_MS / 1000 / PHYSICS_STEP_S)):
+                    c.stepSimulation()
+
+
+def main():
+    """Move the twin, print its tip against the model's FK, and save a camera frame."""
+    import cv2
+
+    from arpa.kinematics import tip_position
+
+    with Twin() as twin:
+        marker = twin.add_marker((0.15, -0.05))
+        q = np.radians([-20, 30, 40, 30, 20])
+        planned = twin.move_to(q)
+        twin.wait_until_still()
+        print(f"planned {planned:.3f} s, took {twin.now():.3f} s simulated")
+        print("twin tip", twin.tip_position(), "FK tip", tip_position(twin.model, twin.positions()))
+        print("marker at pixel", twin.camera.project(twin.marker_position(marker))[0])
+        cv2.imwrite("twin_camera.png", twin.camera.render())
+        print("wrote twin_camera.png")
+
+
+if __name__ == "__main__":
+    main()
