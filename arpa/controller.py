@@ -1,0 +1,238 @@
+"""The full loop as an explicit state machine: wait for ready -> acquire -> plan -> approach -> touch ->
+dwell -> return home -> idle.
+
+One target per ready signal (as in 2018), but nothing is blind: the marker must be seen in most frames,
+alone and steady; the plan is refused with a reason before anything moves; every move waits for the arm to
+report that it has finished (no fixed sleeps); and an error in any state stops the arm and brings it home
+along a checked path. Each transition is logged with the arm's clock and the wall clock.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arpa.arm_interface import ArmInterface
+from arpa.kinematics import tip_position
+from arpa.ready import ReadySignal
+from arpa.touch_plan import plan_touch, return_home_waypoints
+
+log = logging.getLogger("arpa.controller")
+
+
+class State(enum.Enum):
+    IDLE = "idle"
+    ACQUIRE = "acquire"
+    PLAN = "plan"
+    APPROACH = "approach"
+    TOUCH = "touch"
+    DWELL = "dwell"
+    RETURN = "return"
+
+
+@dataclass
+class ControllerConfig:
+    """Settings of one cycle. Lengths in metres, times in seconds of the arm's clock."""
+
+    frames: int = 5  # frames looked at to acquire the marker
+    min_found_fraction: float = 0.8  # the marker must be in at least this share of them
+    max_spread_px: float = 2.0  # and move less than this (standard deviation of its centre)
+    ambiguity_area_ratio: float = 0.5  # a second blob this large (relative) makes the frame ambiguous
+    touch_height: float = 0.002  # tip height above the table at touch (the marker's top)
+    approach_height: float = 0.04  # the approach pose is this far above the touch point
+    joint_clearance: float = 0.02  # joints stay this far above the table while travelling
+    dwell_s: float = 0.5  # time at the marker (2018 slept 5 s)
+    move_timeout_s: float = 15.0
+    marker_moved_tolerance: float = 0.01  # abort if the marker is seen this far from the plan
+    home_rule: str = "2018"  # torque-aware return order; "direct" moves all joints at once
+
+
+@dataclass
+class CycleResult:
+    """What one cycle did. Times are the arm's clock (simulated seconds for the twin) from the ready signal."""
+
+    ok: bool
+    reason: str = ""
+    moved: bool = False
+    detected_px: tuple[float, float] | None = None
+    detected_xy: tuple[float, float] | None = None
+    q_touch: list[float] | None = None
+    tip_xyz: tuple[float, float, float] | None = None
+    touch_s: float | None = None
+    cycle_s: float | None = None
+    plan_ms: float | None = None
+    events: list[tuple[str, float, float, str]] = field(default_factory=list)
+
+
+class Refused(Exception):
+    """The cycle cannot go on for a reason the student can fix (no marker, unreachable, ...)."""
+
+
+class Controller:
+    """Runs touch cycles on any ArmInterface, with any camera that has ``read() -> BGR image``."""
+
+    def __init__(self, arm: ArmInterface, camera, calibration, config: ControllerConfig | None = None, detector=None):
+        if detector is None:
+            from arpa.vision import detect_markers as detector
+        self.arm = arm
+        self.model = arm.model
+        self.camera = camera
+        self.calibration = calibration
+        self.config = config or ControllerConfig()
+        self.detect = detector
+        self.ready_signal = ReadySignal()
+        self.state = State.IDLE
+        self.last_frame = None
+        self.last_markers = []
+
+    def ready(self) -> None:
+        """The API form of 2018's ready.sh: start the next cycle."""
+        self.ready_signal.set()
+
+    # -- one cycle -------------------------------------------------------------------------------
+    def run_cycle(self, wait_for_ready: bool = True, timeout: float | None = None) -> CycleResult:
+        """Wait for the ready signal (unless told not to), then do one full cycle and return its record."""
+        result = CycleResult(ok=False)
+        self._result = result
+        if wait_for_ready and not self.ready_signal.wait(timeout):
+            result.reason = "no ready signal"
+            return result
+        self._t0 = self.arm.now()
+        try:
+            self._enter(State.ACQUIRE)
+            plan_start = time.perf_counter()
+            capture_s = 0.0
+            frames = []
+            for _ in range(self.config.frames):
+                t = time.perf_counter()
+                frames.append(self.camera.read())
+                capture_s += time.perf_counter() - t
+            center = self._acquire(frames)
+            self._enter(State.PLAN)
+            xy = np.asarray(self.calibration.to_table(np.array([center]))[0], dtype=float)
+            result.detected_px = (float(center[0]), float(center[1]))
+            result.detected_xy = (float(xy[0]), float(xy[1]))
+            plan = plan_touch(
+                self.model,
+                xy,
+                self.arm.positions(),
+                touch_height=self.config.touch_height,
+                approach_height=self.config.approach_height,
+                joint_clearance=self.config.joint_clearance,
+            )
+            result.plan_ms = (time.perf_counter() - plan_start - capture_s) * 1000
+            if not plan.ok:
+                raise Refused(plan.reason)
+            self._log(f"target {plan.target_xyz.round(4).tolist()} m, pitch {np.degrees(plan.pitch):.0f} deg")
+            self._enter(State.APPROACH)
+            result.moved = True
+            self._move(plan.q_approach)
+            self._check_marker_still_there(xy)
+            self._enter(State.TOUCH)
+            self._move(plan.q_touch)
+            result.touch_s = self.arm.now() - self._t0
+            result.q_touch = [float(v) for v in self.arm.positions()]
+            result.tip_xyz = tuple(float(v) for v in tip_position(self.model, self.arm.positions()))
+            self._enter(State.DWELL)
+            self._dwell(self.config.dwell_s)
+            self._enter(State.RETURN)
+            self._move(plan.q_approach)
+            self._go_home()
+            result.cycle_s = self.arm.now() - self._t0
+            result.ok = True
+        except Refused as exc:
+            result.reason = str(exc)
+            self._log(f"refused: {exc}")
+            if result.moved:
+                self._safe_home()
+        except Exception as exc:  # any failure: hold, then home along a checked path
+            result.reason = f"error in state {self.state.value}: {type(exc).__name__}: {exc}"
+            log.exception("cycle failed")
+            self._log(result.reason)
+            self._safe_home()
+        self._enter(State.IDLE)
+        return result
+
+    # -- states ---------------------------------------------------------------------------------
+    def _acquire(self, frames) -> np.ndarray:
+        cfg = self.config
+        centres, ambiguous = [], 0
+        for frame in frames:
+            markers = self.detect(frame)
+            self.last_frame, self.last_markers = frame, markers
+            if not markers:
+                continue
+            if len(markers) > 1 and markers[1].area >= cfg.ambiguity_area_ratio * markers[0].area:
+                ambiguous += 1
+                continue
+            centres.append(markers[0].center)
+        n = len(frames)
+        if ambiguous > n - int(np.ceil(cfg.min_found_fraction * n)):
+            raise Refused(f"several markers of similar size in {ambiguous} of {n} frames: leave exactly one on the table")
+        if len(centres) < cfg.min_found_fraction * n:
+            raise Refused(f"no marker: seen in {len(centres)} of {n} frames; place a red marker where the camera sees it")
+        centres = np.array(centres, dtype=float)
+        spread = float(np.max(np.std(centres, axis=0)))
+        if spread > cfg.max_spread_px:
+            raise Refused(f"the marker is not steady ({spread:.1f} px spread over {n} frames): let it lie still")
+        centre = np.median(centres, axis=0)
+        self._log(f"marker at pixel ({centre[0]:.1f}, {centre[1]:.1f}) in {len(centres)} of {n} frames")
+        return centre
+
+    def _check_marker_still_there(self, planned_xy) -> None:
+        """Look again from above the marker: abort if it is seen far from where we planned (it was moved)."""
+        markers = self.detect(self.camera.read())
+        if not markers:
+            self._log("marker hidden by the arm at the approach pose: going on with the plan")
+            return
+        seen = np.asarray(self.calibration.to_table(np.array([markers[0].center]))[0], dtype=float)
+        moved = float(np.linalg.norm(seen - planned_xy))
+        if moved > self.config.marker_moved_tolerance:
+            raise Refused(f"the marker moved {moved * 1000:.0f} mm during the move: going home, press ready again")
+
+    def _go_home(self) -> None:
+        for q in return_home_waypoints(self.model, self.arm.positions(), self.config.home_rule):
+            self._move(q)
+
+    def _safe_home(self) -> None:
+        """After a failure: hold, lift straight up if near the table, then the torque-aware way home."""
+        from arpa.ik import solve
+
+        try:
+            self.arm.stop()
+            self._enter(State.RETURN)
+            q = self.arm.positions()
+            tip = tip_position(self.model, q)
+            if tip[2] < self.config.approach_height:
+                lifted = solve(self.model, tip + [0.0, 0.0, self.config.approach_height], q_seed=q)
+                if lifted.ok:
+                    self._move(lifted.q)
+            self._go_home()
+        except Exception:
+            log.exception("could not bring the arm home: it is holding its position")
+            self._log("could not bring the arm home: holding")
+
+    # -- helpers --------------------------------------------------------------------------------
+    def _move(self, q) -> None:
+        self.arm.move_to(q)
+        self.arm.wait_until_still(self.config.move_timeout_s)
+
+    def _dwell(self, seconds: float) -> None:
+        step = getattr(self.arm, "step", None)
+        if step is not None:  # a simulated arm advances its own clock
+            step(seconds)
+        else:
+            time.sleep(seconds)
+
+    def _enter(self, state: State) -> None:
+        self.state = state
+        self._log(f"-> {state.value}")
+
+    def _log(self, message: str) -> None:
+        t_arm = self.arm.now() - getattr(self, "_t0", self.arm.now())
+        self._result.events.append((self.state.value, round(t_arm, 4), time.time(), message))
+        log.info("[%7.3f s] %-8s %s", t_arm, self.state.value, message)

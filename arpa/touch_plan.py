@@ -1,0 +1,115 @@
+"""Planning one touch: joint waypoints that approach a table point from above, descend, and return home.
+
+Every move between waypoints is a straight line in joint space (that is what the servo motion law does), so
+a path is checked by sampling each segment and computing how high the joints and the tip stay above the
+table (base frame, table at z = 0, metres).
+
+The return home keeps 2018's torque-aware order by default (``home_rule="2018"``): when the shoulder leans
+more than 20 deg forward or 30 deg back, first fold the wrist, then the elbow, to 90 deg against the lean, then
+straighten the wrist, then bring shoulder and elbow up together, and last the pointer and the base. The
+folded arm has its weight close to the shoulder axis, so the shoulder servo never lifts the stretched-out
+arm (the 2018 shoulder servo weakened and one servo died). ``home_rule="direct"`` moves every joint at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arpa.kinematics import joint_frames
+from arpa.model import ArmModel
+
+SHOULDER, ELBOW, WRIST, POINTER, BASE = 1, 2, 3, 4, 0
+FOLD_FORWARD_LEAN = math.radians(20)  # 2018: shoulder servo >= 110 deg
+FOLD_BACKWARD_LEAN = math.radians(-30)  # 2018: shoulder servo <= 60 deg
+
+
+@dataclass
+class TouchPlan:
+    """Joint waypoints (radians) and what was decided on the way. ok=False means: do not move."""
+
+    ok: bool
+    reason: str
+    target_xyz: np.ndarray
+    q_approach: np.ndarray | None = None
+    q_touch: np.ndarray | None = None
+    pitch: float | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def clearance(model: ArmModel, q_from, q_to, samples: int = 24) -> tuple[float, float]:
+    """Lowest height (m) of joints 2..5 and of the tip along the joint-space segment q_from -> q_to."""
+    s = np.linspace(0.0, 1.0, samples)[:, None]
+    q = (1 - s) * np.asarray(q_from, dtype=float) + s * np.asarray(q_to, dtype=float)
+    z = joint_frames(model, q)[:, :, 2, 3]
+    return float(z[:, 1:5].min()), float(z[:, 5].min())
+
+
+def plan_touch(
+    model: ArmModel,
+    table_xy,
+    q_now,
+    touch_height: float = 0.002,
+    approach_height: float = 0.04,
+    joint_clearance: float = 0.02,
+    solver=None,
+) -> TouchPlan:
+    """IK for touching table point (x, y) m from above: an approach pose approach_height over it, then down.
+
+    Refuses (ok=False, with the reason) when either pose is out of reach or a move would bring a joint within
+    joint_clearance of the table or the tip below the touch height.
+    """
+    if solver is None:
+        from arpa.ik import solve as solver
+    xy = np.asarray(table_xy, dtype=float)
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+        raise ValueError(f"table_xy must be two finite numbers (metres), got {table_xy!r}")
+    target = np.array([xy[0], xy[1], touch_height])
+    touch = solver(model, target, pitch=None, q_seed=q_now)
+    if not touch.ok:
+        return TouchPlan(False, f"target ({xy[0]:.3f}, {xy[1]:.3f}) m: {touch.reason}", target)
+    above = target + [0.0, 0.0, approach_height]
+    approach = solver(model, above, pitch=touch.pitch, q_seed=touch.q)
+    if not approach.ok:
+        approach = solver(model, above, pitch=None, q_seed=touch.q)
+    if not approach.ok:
+        return TouchPlan(False, f"no approach pose {approach_height * 1000:.0f} mm above the target: {approach.reason}", target)
+    plan = TouchPlan(True, "", target, approach.q, touch.q, touch.pitch)
+    for label, a, b, tip_floor in (
+        ("travel to the approach pose", q_now, approach.q, touch_height + approach_height / 2),
+        ("descent", approach.q, touch.q, touch_height - 1e-4),
+    ):
+        joints_z, tip_z = clearance(model, a, b)
+        if joints_z < joint_clearance or tip_z < tip_floor:
+            plan.ok = False
+            plan.reason = (
+                f"unsafe {label}: a joint comes within {joints_z * 1000:.0f} mm of the table "
+                f"(needs {joint_clearance * 1000:.0f}) or the tip dips to {tip_z * 1000:.0f} mm"
+            )
+            return plan
+    return plan
+
+
+def return_home_waypoints(model: ArmModel, q_now, home_rule: str = "2018") -> list[np.ndarray]:
+    """Waypoints (radians) from q_now to model.home, in the torque-aware order described in the module doc."""
+    if home_rule not in ("2018", "direct"):
+        raise ValueError(f"home_rule must be '2018' or 'direct', got {home_rule!r}")
+    q = np.array(q_now, dtype=float)
+    home = np.asarray(model.home, dtype=float)
+    steps = []
+    lean = q[SHOULDER] - home[SHOULDER]
+    if home_rule == "2018" and (lean >= FOLD_FORWARD_LEAN or lean <= FOLD_BACKWARD_LEAN):
+        fold = -math.pi / 2 if lean > 0 else math.pi / 2
+        for joint, value in ((WRIST, fold), (ELBOW, fold), (WRIST, home[WRIST])):
+            lo, hi = model.joint_limits[joint]
+            q[joint] = min(max(value, lo), hi)
+            steps.append(q.copy())
+        q[[SHOULDER, ELBOW]] = home[[SHOULDER, ELBOW]]
+        steps.append(q.copy())
+    else:
+        q[[SHOULDER, ELBOW, WRIST]] = home[[SHOULDER, ELBOW, WRIST]]
+        steps.append(q.copy())
+    steps.append(home.copy())
+    return steps
