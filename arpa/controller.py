@@ -58,6 +58,7 @@ class CycleResult:
     ok: bool
     reason: str = ""
     moved: bool = False
+    error: bool = False  # True when something failed (not a refusal the student can fix)
     detected_px: tuple[float, float] | None = None
     detected_xy: tuple[float, float] | None = None
     q_touch: list[float] | None = None
@@ -150,6 +151,7 @@ class Controller:
             if result.moved:
                 self._safe_home()
         except Exception as exc:  # any failure: hold, then home along a checked path
+            result.error = True
             result.reason = f"error in state {self.state.value}: {type(exc).__name__}: {exc}"
             log.exception("cycle failed")
             self._log(result.reason)
