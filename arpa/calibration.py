@@ -1,0 +1,359 @@
+"""Camera-to-table calibration: pixel (x right, y down) <-> table (x, y) in metres, in the arm's base frame.
+
+Two models of the same map, both held by ``TableCalibration`` as a 3x3 matrix ``H`` (pixel -> table):
+
+- ``fit_homography(pixels, table_xy)``: a plane-to-plane homography from >= 4 points (RANSAC when there
+  are more). Exact for a pinhole camera at any tilt and yaw; only lens distortion and points off the
+  table plane break it.
+- ``fit_three_point(origin_px, xmax_px, ymax_px)``: the 2018 method. Each table axis is a linear function
+  of one image axis (x from the pixel column, y from the pixel row). It is right only when the camera
+  looks straight down and the table axes are parallel to the image borders.
+
+Height correction: a point h metres above the table (a marker on the pointer, a thick marker) is seen
+along the same camera ray as a table point further out (parallax). With the camera matrix ``K`` the
+plane's pose follows from the homography (H ~ K [r1 r2 t]); ``to_table(pixels, height=h)`` then
+intersects the pixel's ray with the plane z = h. Table frame: x, y on the table, z up, right-handed.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+# The 2018 rig: x in [0, 0.19] m from the pixel column, y in [0, 0.26] m from the pixel row.
+RIG_2018_X_MAX = 0.19
+RIG_2018_Y_MAX = 0.26
+FILE_FORMAT = "arpa-table-calibration"
+
+
+class CalibrationError(ValueError):
+    """Calibration input or result that cannot be used (too few, collinear or non-finite points, ...)."""
+
+
+def _points(name: str, p, min_count: int = 1) -> np.ndarray:
+    """Validate an (N, 2) array of finite floats."""
+    try:
+        a = np.asarray(p, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise CalibrationError(f"{name} must be numbers of shape (N, 2): {e}") from None
+    if a.ndim == 1 and a.shape == (2,):
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise CalibrationError(f"{name} must have shape (N, 2), got {a.shape}")
+    if len(a) < min_count:
+        raise CalibrationError(
+            f"{name}: need at least {min_count} points, got {len(a)} (a homography has 8 unknowns, each "
+            "point gives 2 equations)"
+        )
+    if not np.all(np.isfinite(a)):
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1)).tolist()
+        raise CalibrationError(f"{name} contains NaN or infinity at rows {bad} (a marker not found?)")
+    return a
+
+
+def _check_spread(name: str, p: np.ndarray, scale_name: str):
+    """Refuse point sets that cannot fix a homography: all on one line, or (for 4) three on one line."""
+    span = np.ptp(p, axis=0).max()
+    if span <= 0:
+        raise CalibrationError(f"{name}: all points are the same")
+    q = (p - p.mean(axis=0)) / span
+    sv = np.linalg.svd(q, compute_uv=False)
+    if sv[1] < 1e-3 * max(sv[0], 1e-300) * np.sqrt(len(p)):
+        raise CalibrationError(f"{name}: the points are collinear (on one line); spread them over the table")
+    if len(p) == 4:
+        for i, j, k in itertools.combinations(range(4), 3):
+            a, b, c = q[i], q[j], q[k]
+            area2 = abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+            if area2 < 1e-3:
+                raise CalibrationError(
+                    f"{name}: points {i}, {j} and {k} are (nearly) collinear or repeated, so four points do "
+                    f"not fix the homography; use the corners of a rectangle ({scale_name})"
+                )
+
+
+def _apply(H: np.ndarray, p: np.ndarray) -> np.ndarray:
+    q = np.c_[p, np.ones(len(p))] @ H.T
+    return q[:, :2] / q[:, 2:3]
+
+
+@dataclass
+class TableCalibration:
+    """A pixel -> table map (``H``, 3x3, table in metres) and the points it was fitted to.
+
+    ``K`` (3x3 camera matrix, pixels), when given, enables ``to_table(pixels, height=h)`` for h != 0.
+    Images are assumed undistorted (undistort first if the lens bends straight lines visibly).
+    """
+
+    H: np.ndarray
+    pixels: np.ndarray  # (N, 2) fitted pixel points
+    table_xy: np.ndarray  # (N, 2) metres
+    method: str = "homography"  # or "three_point"
+    K: np.ndarray | None = None
+    inliers: np.ndarray | None = None  # (N,) bool, from RANSAC
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.H = np.asarray(self.H, dtype=float)
+        if self.H.shape != (3, 3) or not np.all(np.isfinite(self.H)) or abs(np.linalg.det(self.H)) < 1e-300:
+            raise CalibrationError(f"H must be a finite invertible 3x3 matrix, got {self.H!r}")
+        self.H = self.H / self.H[2, 2] if abs(self.H[2, 2]) > 1e-12 else self.H
+        self.pixels = _points("pixels", self.pixels)
+        self.table_xy = _points("table_xy", self.table_xy)
+        if self.inliers is None:
+            self.inliers = np.ones(len(self.pixels), bool)
+        self.inliers = np.asarray(self.inliers, bool)
+        if self.K is not None:
+            self.K = np.asarray(self.K, dtype=float)
+            if self.K.shape != (3, 3) or not np.all(np.isfinite(self.K)) or self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
+                raise CalibrationError(f"K must be a 3x3 camera matrix with positive focal lengths, got {self.K!r}")
+
+    # --- the map -------------------------------------------------------------------------------------
+    def to_table(self, pixels, height: float = 0.0) -> np.ndarray:
+        """Pixels (M, 2) -> table (M, 2) metres of the points seen there at ``height`` m above the table."""
+        p = _points("pixels", pixels)
+        return _apply(self._H_at(height), p)
+
+    def to_pixels(self, table_xy, height: float = 0.0) -> np.ndarray:
+        """Table points (M, 2) metres, ``height`` m above the table -> pixels (M, 2)."""
+        p = _points("table_xy", table_xy)
+        return _apply(np.linalg.inv(self._H_at(height)), p)
+
+    def _H_at(self, height: float) -> np.ndarray:
+        """Pixel -> table homography for the plane z = height."""
+        if not np.isfinite(height):
+            raise CalibrationError(f"height must be finite, got {height}")
+        if height == 0.0:
+            return self.H
+        if self.K is None or self.method != "homography":
+            raise CalibrationError(
+                "a height correction needs the camera matrix K and a homography calibration: pass K to "
+                "fit_homography (TwinCamera.K, or camera_matrix(width, height, hfov_deg) for a webcam)"
+            )
+        G, r3 = self._plane_homography()
+        # A point (x, y, h) projects to G [x, y, 1] + h K r3, so the plane z = h has G_h = G + h K r3 e3^T.
+        G_h = G.copy()
+        G_h[:, 2] += height * (self.K @ r3)
+        return np.linalg.inv(G_h)
+
+    def _plane_homography(self):
+        """(G, r3): the table -> pixel homography scaled to K [r1 r2 t], and the table's z axis in the camera."""
+        G = np.linalg.inv(self.H)
+        M = np.linalg.solve(self.K, G)
+        scale = 2.0 / (np.linalg.norm(M[:, 0]) + np.linalg.norm(M[:, 1]))
+        if M[2, 2] * scale < 0:  # the table must lie in front of the camera (t_z > 0)
+            scale = -scale
+        M = M * scale
+        r3 = np.cross(M[:, 0], M[:, 1])
+        return G * scale, r3 / np.linalg.norm(r3)
+
+    def plane_pose(self) -> np.ndarray:
+        """T_camera_table (4x4): the table frame in the camera frame (OpenCV: x right, y down, z forward)."""
+        if self.K is None:
+            raise CalibrationError("plane_pose needs the camera matrix K (pass K to fit_homography)")
+        G, r3 = self._plane_homography()
+        M = np.linalg.solve(self.K, G)
+        U, _, Vt = np.linalg.svd(np.c_[M[:, 0], M[:, 1], r3])
+        T = np.eye(4)
+        T[:3, :3] = U @ Vt  # nearest rotation
+        T[:3, 3] = M[:, 2]
+        return T
+
+    def camera_position(self) -> np.ndarray:
+        """Camera centre in the table frame (3,) metres."""
+        T = self.plane_pose()
+        return -T[:3, :3].T @ T[:3, 3]
+
+    # --- quality -------------------------------------------------------------------------------------
+    def residuals_mm(self) -> np.ndarray:
+        """(N,) distance in mm between each fitted table point and where its pixel maps to."""
+        return 1000.0 * np.linalg.norm(self.to_table(self.pixels) - self.table_xy, axis=1)
+
+    @property
+    def reprojection_error_mm(self) -> float:
+        """RMS table error over the inlier fit points, in mm (0 for an exact 4-point fit: verify elsewhere)."""
+        r = self.residuals_mm()[self.inliers]
+        return float(np.sqrt(np.mean(r**2)))
+
+    @property
+    def reprojection_error_px(self) -> float:
+        """RMS image error over the inlier fit points, in pixels."""
+        d = self.to_pixels(self.table_xy) - self.pixels
+        return float(np.sqrt(np.mean(np.sum(d[self.inliers] ** 2, axis=1))))
+
+    # --- files ---------------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        d = {
+            "format": FILE_FORMAT,
+            "version": 1,
+            "method": self.method,
+            "H_pixel_to_table": self.H.tolist(),
+            "pixels": self.pixels.tolist(),
+            "table_xy_m": self.table_xy.tolist(),
+            "inliers": self.inliers.tolist(),
+            "reprojection_error_mm": self.reprojection_error_mm,
+            "meta": self.meta,
+        }
+        if self.K is not None:
+            d["K"] = self.K.tolist()
+        return d
+
+    def save(self, path) -> Path:
+        """Write a small JSON file (creates the folder); returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        return path
+
+    @classmethod
+    def load(cls, path) -> "TableCalibration":
+        """Read a file written by ``save``."""
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise CalibrationError(f"no calibration file at {path}: run the calibration procedure first") from None
+        except json.JSONDecodeError as e:
+            raise CalibrationError(f"{path} is not valid JSON: {e}") from None
+        if not isinstance(d, dict) or d.get("format") != FILE_FORMAT:
+            raise CalibrationError(f"{path} is not an ARPA table calibration (format {FILE_FORMAT!r} expected)")
+        try:
+            return cls(
+                H=d["H_pixel_to_table"],
+                pixels=d["pixels"],
+                table_xy=d["table_xy_m"],
+                method=d["method"],
+                K=d.get("K"),
+                inliers=d.get("inliers"),
+                meta=d.get("meta", {}),
+            )
+        except KeyError as e:
+            raise CalibrationError(f"{path} lacks the field {e}") from None
+
+
+def fit_homography(pixels, table_xy, K=None, ransac_px: float = 3.0) -> TableCalibration:
+    """Homography from N >= 4 pixel points (N, 2) to table points (N, 2) in metres.
+
+    N = 4 is an exact fit (no check left: verify with a fifth point). N > 4: RANSAC with an inlier
+    threshold of ``ransac_px`` pixels, then a least-squares refinement on the inliers. ``K`` (3x3)
+    enables the height correction.
+    """
+    px = _points("pixels", pixels, min_count=4)
+    xy = _points("table_xy", table_xy, min_count=4)
+    if len(px) != len(xy):
+        raise CalibrationError(f"pixels and table_xy differ in length: {len(px)} and {len(xy)}")
+    _check_spread("table_xy", xy, "in metres")
+    _check_spread("pixels", px, "in the image")
+    if len(px) == 4:
+        G, inl = cv2.findHomography(xy, px, 0)
+        inliers = np.ones(4, bool)
+    else:
+        G, inl = cv2.findHomography(xy, px, cv2.RANSAC, ransac_px, maxIters=2000, confidence=0.999)
+        inliers = None if inl is None else inl.ravel().astype(bool)
+    if G is None or not np.all(np.isfinite(G)) or inliers is None or inliers.sum() < 4:
+        raise CalibrationError("no homography fits these points (are pixels and table points in the same order?)")
+    return TableCalibration(np.linalg.inv(G), px, xy, "homography", K, inliers)
+
+
+def fit_three_point(origin_px, xmax_px, ymax_px, x_max_m: float = RIG_2018_X_MAX, y_max_m: float = RIG_2018_Y_MAX,
+                    x_min_m: float = 0.0, y_min_m: float = 0.0) -> TableCalibration:
+    """The 2018 axis-aligned calibration from three marker positions (pixels).
+
+    The marker sits at (x_min, y_min) "origin", (x_max, y_min) "x-max" and (x_min, y_max) "y-max". In
+    2018, x = x_min + (u - u_origin) / (u_xmax - u_origin) * (x_max - x_min) from the pixel column u only,
+    and y likewise from the pixel row v (v_origin, v_ymax). If x-max lies off the origin more along the
+    rows than the columns (camera turned 90 deg), x comes from the row and y from the column instead.
+    2018 wrote ``real_min + scaled * real_max`` (the span should multiply), harmless there only because
+    real_min was 0; fixed here. As in 2018 the other coordinate of each reference is not used, so any
+    camera rotation or tilt shows up as error.
+    """
+    o, xm, ym = (_points(n, p)[0] for n, p in (("origin_px", origin_px), ("xmax_px", xmax_px), ("ymax_px", ymax_px)))
+    ix = 0 if abs(xm[0] - o[0]) >= abs(xm[1] - o[1]) else 1  # image axis that carries table x (0: column)
+    iy = 1 - ix
+    dx, dy = xm[ix] - o[ix], ym[iy] - o[iy]
+    if abs(dx) < 1.0 or abs(dy) < 1.0:
+        raise CalibrationError(
+            f"x-max and y-max must lie off the origin along different image axes (got {dx:.2f} and {dy:.2f} px "
+            "along them); was the marker moved between the points, and does the camera look straight down?"
+        )
+    sx, sy = (x_max_m - x_min_m) / dx, (y_max_m - y_min_m) / dy
+    H = np.zeros((3, 3))
+    H[0, ix], H[0, 2] = sx, x_min_m - sx * o[ix]
+    H[1, iy], H[1, 2] = sy, y_min_m - sy * o[iy]
+    H[2, 2] = 1.0
+    px = np.array([o, xm, ym])
+    xy = np.array([[x_min_m, y_min_m], [x_max_m, y_min_m], [x_min_m, y_max_m]])
+    return TableCalibration(H, px, xy, "three_point")
+
+
+def map_coordinate_2018(desired, cv_min, cv_max, real_min, real_max):
+    """2018's ``map_coordinate``, verbatim (bug included: it multiplies by real_max, not the span)."""
+    desired_scaled = float(desired - cv_min) / float(cv_max - cv_min)
+    return real_min + desired_scaled * real_max
+
+
+def camera_matrix(width: int, height: int, hfov_deg: float = 60.0) -> np.ndarray:
+    """A pinhole K for an undistorted image with the given horizontal field of view, principal point centred.
+
+    A first guess for a webcam (most have 55..70 deg); measure it with cv2.calibrateCamera for better.
+    """
+    if width <= 0 or height <= 0 or not 1.0 < hfov_deg < 179.0:
+        raise CalibrationError(f"need width, height > 0 and 1 < hfov_deg < 179, got {width}, {height}, {hfov_deg}")
+    f = 0.5 * width / np.tan(np.radians(hfov_deg) / 2.0)
+    return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
+
+
+def look_at_pose(target, distance: float, tilt_deg: float, yaw_deg: float = 0.0) -> np.ndarray:
+    """T_table_camera (4x4) of a camera ``distance`` m from ``target`` (x, y, z), tilted ``tilt_deg`` from
+    straight down, its image x axis turned ``yaw_deg`` from the table x axis. OpenCV camera axes."""
+    tilt, yaw = np.radians(tilt_deg), np.radians(yaw_deg)
+    # Straight down: camera x = table x, camera y = -table y, camera z = -table z; then yaw about the
+    # table z axis and tilt about the camera's x axis (the camera moves towards -y and looks at the target).
+    down = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])
+    c, s = np.cos(yaw), np.sin(yaw)
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    c, s = np.cos(tilt), np.sin(tilt)
+    Rx = np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+    R = Rz @ down @ Rx
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.asarray(target, float) - distance * R[:, 2]
+    return T
+
+
+def project(K, T_table_camera, points_xyz) -> np.ndarray:
+    """Pinhole projection of table-frame points (N, 3) metres to pixels (N, 2); no distortion."""
+    p = np.asarray(points_xyz, float).reshape(-1, 3)
+    T = np.linalg.inv(T_table_camera)
+    c = p @ T[:3, :3].T + T[:3, 3]
+    if np.any(c[:, 2] <= 0):
+        raise CalibrationError("some points are behind the camera")
+    uv = c @ np.asarray(K, float).T
+    return uv[:, :2] / uv[:, 2:3]
+
+
+def main():
+    """Compare the homography and the 2018 three-point method on a simulated camera tilted 0..45 deg."""
+    K = camera_matrix(640, 480, 60.0)
+    rig = np.array([[0.0, 0.0], [0.19, 0.0], [0.0, 0.26], [0.19, 0.26]])
+    gx, gy = np.meshgrid(np.linspace(0, 0.19, 20), np.linspace(0, 0.26, 27))
+    grid = np.c_[gx.ravel(), gy.ravel()]
+    rng = np.random.default_rng(0)
+    for tilt in (0, 15, 30, 45):
+        T = look_at_pose((0.095, 0.13, 0.0), 0.6, tilt, yaw_deg=3.0)
+        px = project(K, T, np.c_[rig, np.zeros(4)]) + rng.normal(0, 0.2, (4, 2))
+        truth_px = project(K, T, np.c_[grid, np.zeros(len(grid))])
+        h = fit_homography(px, rig, K=K)
+        t3 = fit_three_point(px[0], px[1], px[2])
+        e_h = 1000 * np.linalg.norm(h.to_table(truth_px) - grid, axis=1)
+        e_3 = 1000 * np.linalg.norm(t3.to_table(truth_px) - grid, axis=1)
+        print(f"tilt {tilt:2d} deg: homography RMS {np.sqrt(np.mean(e_h**2)):5.2f} mm, three-point RMS "
+              f"{np.sqrt(np.mean(e_3**2)):5.1f} mm (max {e_3.max():5.1f})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,164 @@
+"""Frame sources with one interface: ``read() -> BGR uint8 (H, W, 3)`` and ``close()``.
+
+- ``Webcam(index)``: a USB camera through ``cv2.VideoCapture``; ``read()`` returns the freshest frame
+  (the driver keeps a queue of old frames, often 4, so it drains them first).
+- ``ReplayCamera(paths_or_folder)``: image files in turn (PNG/JPEG), for tests and lessons.
+- ``TwinCamera(twin)``: the simulated camera of ``arpa.sim.Twin``.
+
+Each is a context manager (``with Webcam(0) as cam: img = cam.read()``) and has ``K``, the 3x3 camera
+matrix in pixels when known (None otherwise).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from arpa.vision import check_image
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
+
+
+class CameraError(RuntimeError):
+    """A camera could not be opened or delivered no frame."""
+
+
+class FrameSource:
+    """Base of all frame sources."""
+
+    K: np.ndarray | None = None
+
+    def read(self) -> np.ndarray:
+        """The next (freshest) frame, BGR uint8 (H, W, 3)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the device or files; reading afterwards raises CameraError."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Webcam(FrameSource):
+    """A camera on ``cv2.VideoCapture(index)``. ``read()`` drains the driver's queue to return a fresh frame.
+
+    Draining: ``grab()`` returns at once while old frames are queued and waits for the sensor when the
+    queue is empty, so frames are grabbed until one grab takes longer than ``fresh_wait_s`` (or
+    ``max_drain`` grabs), and that last frame is decoded.
+    """
+
+    def __init__(self, index: int = 0, width: int | None = None, height: int | None = None,
+                 max_drain: int = 8, fresh_wait_s: float = 0.005, K=None):
+        self.index = index
+        self.max_drain = max_drain
+        self.fresh_wait_s = fresh_wait_s
+        self.K = None if K is None else np.asarray(K, float)
+        self._cap = cv2.VideoCapture(index)
+        if not self._cap.isOpened():
+            self._cap.release()
+            self._cap = None
+            raise CameraError(
+                f"no camera could be opened at index {index}. Is it plugged in and not used by another program "
+                "(another notebook, a video call)? Try Webcam(1) for a second camera; on Linux `ls /dev/video*` "
+                "lists them. Without a camera, use TwinCamera(twin) or ReplayCamera(folder)."
+            )
+        self._cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # honoured by some backends only, hence the draining
+        if width:
+            self._cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
+        if height:
+            self._cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
+
+    def read(self) -> np.ndarray:
+        if self._cap is None:
+            raise CameraError("this Webcam is closed")
+        for _ in range(self.max_drain):
+            t0 = time.perf_counter()
+            if not self._cap.grab():
+                raise CameraError(f"camera {self.index} stopped delivering frames (unplugged?)")
+            if time.perf_counter() - t0 > self.fresh_wait_s:
+                break  # this grab waited for the sensor: the queue was empty, the frame is new
+        ok, frame = self._cap.retrieve()
+        if not ok or frame is None:
+            raise CameraError(f"camera {self.index} delivered no image")
+        if frame.ndim == 2:
+            frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        return check_image(frame)
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+
+
+class ReplayCamera(FrameSource):
+    """Frames from image files: a folder (sorted by name) or a list of paths. ``loop`` restarts at the end."""
+
+    def __init__(self, paths, loop: bool = False, K=None):
+        if isinstance(paths, (str, Path)) and Path(paths).is_dir():
+            files = sorted(p for p in Path(paths).iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        elif isinstance(paths, (str, Path)):
+            files = [Path(paths)]
+        else:
+            files = [Path(p) for p in paths]
+        if not files:
+            raise CameraError(f"no images ({', '.join(IMAGE_SUFFIXES)}) in {paths}")
+        missing = [str(p) for p in files if not p.is_file()]
+        if missing:
+            raise CameraError(f"image files not found: {missing[:3]}")
+        self.paths = files
+        self.loop = loop
+        self.position = 0  # index of the next file
+        self.K = None if K is None else np.asarray(K, float)
+        self._closed = False
+
+    def read(self) -> np.ndarray:
+        if self._closed:
+            raise CameraError("this ReplayCamera is closed")
+        if self.position >= len(self.paths):
+            if not self.loop:
+                raise CameraError(f"end of the {len(self.paths)} replay images (use loop=True to restart)")
+            self.position = 0
+        path = self.paths[self.position]
+        self.position += 1
+        frame = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if frame is None:
+            raise CameraError(f"{path} is not a readable image")
+        return frame
+
+    def close(self) -> None:
+        self._closed = True
+
+
+class TwinCamera(FrameSource):
+    """The simulated camera of a twin (``arpa.sim.Twin``): each ``read()`` renders the current scene.
+
+    ``noise`` adds Gaussian sensor noise (standard deviation in grey levels, seeded) so that averaging
+    frames means something. ``close()`` does not close the twin, whose owner closes it.
+    """
+
+    def __init__(self, twin, noise: float = 0.0, seed: int = 0):
+        if not noise >= 0:
+            raise ValueError(f"noise must be >= 0 grey levels, got {noise}")
+        self.twin = twin
+        self.noise = float(noise)
+        self.K = np.asarray(twin.camera.K, float)
+        self._rng = np.random.default_rng(seed)
+        self._closed = False
+
+    def read(self) -> np.ndarray:
+        if self._closed:
+            raise CameraError("this TwinCamera is closed")
+        frame = check_image(self.twin.camera.render())
+        if self.noise > 0:
+            noisy = frame + self._rng.normal(0.0, self.noise, frame.shape)
+            frame = np.clip(noisy, 0, 255).round().astype(np.uint8)
+        return frame
+
+    def close(self) -> None:
+        self._closed = True

@@ -1,0 +1,212 @@
+"""Red-marker detection in BGR images: HSV threshold (two hue bands), morphological opening, blobs.
+
+``detect_markers(image)`` returns every red blob that passes the filters, largest first, each as a
+``Marker`` with its centre in pixels (sub-pixel: the centroid from the image moments of the blob),
+its area in pixels and what helps reject look-alikes (circularity, mean HSV colour). When nothing red
+is in view the list is empty: the caller decides what to do, nothing stale is ever returned.
+
+Pixel coordinates: x to the right, y down, origin at the centre of the top-left pixel (OpenCV).
+OpenCV 8-bit HSV: hue 0..179 (degrees / 2), saturation and value 0..255. Red sits at both ends of the
+hue circle, so it needs two bands (0..10 and 170..179) ORed together.
+
+``detect_2018(image)`` is the 2018 ARPA pipeline, unchanged, for comparison and benchmarks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+# The 2018 thresholds (color_detection.py, set_red_mask): HSV lower/upper bounds of the two red bands.
+RED_BANDS_2018 = (((0, 50, 50), (10, 255, 255)), ((170, 50, 50), (180, 255, 255)))
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """Thresholds of ``detect_markers``. Hue in OpenCV units (0..179), S and V 0..255, sizes in pixels.
+
+    The hue bands and the value minimum are the 2018 ones. The saturation minimum is raised from 2018's
+    50 to 100: with 50, pale pink, skin, brown wood and the greyish fringe of blurred edges pass, while
+    a red marker has S > 200 in every image of data/vision. V stays at 50 because a red marker in dim
+    light (V 57..103 in the twin) is as dark as a dark-red object in good light (V 56..87): colour
+    alone cannot tell them apart (lesson 05); ``max_area`` or a brighter marker can.
+    ``sat_min=50, open_kernel=0, min_area=0, min_circularity=0`` gives the 2018 mask and blobs.
+    """
+
+    hue_low_max: int = 10  # band 1: hue 0 .. hue_low_max
+    hue_high_min: int = 170  # band 2: hue hue_high_min .. 179
+    sat_min: int = 100
+    val_min: int = 50
+    open_kernel: int = 5  # diameter of the elliptical opening kernel (0 or 1: no opening)
+    min_area: float = 30.0  # pixels, after opening
+    max_area: float = math.inf  # pixels; the marker's expected area, if known, rejects bigger red things
+    min_circularity: float = 0.5  # 4 pi A / P^2: 1 for a disc, ~0.8 for a disc seen at 35 deg, low for a stripe
+
+    def __post_init__(self):
+        if not 0 <= self.hue_low_max < self.hue_high_min <= 180:
+            raise ValueError(
+                f"hue bands must satisfy 0 <= hue_low_max < hue_high_min <= 180, got {self.hue_low_max}, "
+                f"{self.hue_high_min}"
+            )
+        for name in ("sat_min", "val_min"):
+            if not 0 <= getattr(self, name) <= 255:
+                raise ValueError(f"{name} must be in 0..255, got {getattr(self, name)}")
+        if self.open_kernel < 0 or not 0 <= self.min_area <= self.max_area or not 0 <= self.min_circularity <= 1:
+            raise ValueError("need open_kernel >= 0, 0 <= min_area <= max_area and min_circularity in [0, 1]")
+
+
+DEFAULT_SETTINGS = DetectorSettings()
+
+
+@dataclass(frozen=True)
+class Marker:
+    """One red blob. ``center`` (x, y) and ``bbox`` (x, y, w, h) in pixels, ``area`` in pixels."""
+
+    center: tuple[float, float]
+    area: float
+    circularity: float
+    mean_hsv: tuple[float, float, float]  # circular mean of hue (OpenCV units), mean S and V
+    bbox: tuple[int, int, int, int]
+
+    @property
+    def radius(self) -> float:
+        """Radius in pixels of the disc that has the blob's area."""
+        return math.sqrt(self.area / math.pi)
+
+
+def check_image(image) -> np.ndarray:
+    """Return ``image`` if it is a BGR uint8 array of shape (H, W, 3); raise ValueError/TypeError otherwise."""
+    if not isinstance(image, np.ndarray):
+        raise TypeError(f"expected a numpy image (H, W, 3) uint8 in BGR order, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise TypeError(
+            f"expected a uint8 BGR image, got dtype {image.dtype}; convert a float image in 0..1 with "
+            "(img * 255).round().astype(np.uint8)"
+        )
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(
+            f"expected a colour BGR image of shape (H, W, 3), got shape {image.shape}; a grayscale image "
+            "has no colour to find red in (convert BGRA with cv2.cvtColor(img, cv2.COLOR_BGRA2BGR))"
+        )
+    if image.shape[0] == 0 or image.shape[1] == 0:
+        raise ValueError(f"the image is empty (shape {image.shape}): did the camera deliver a frame?")
+    return image
+
+
+def red_mask(image_bgr, settings: DetectorSettings = DEFAULT_SETTINGS, hsv=None) -> np.ndarray:
+    """Binary mask (uint8, 0 or 255) of the red pixels after the opening; pass ``hsv`` if already converted."""
+    if hsv is None:
+        hsv = cv2.cvtColor(check_image(image_bgr), cv2.COLOR_BGR2HSV)
+    s = settings
+    low = cv2.inRange(hsv, (0, s.sat_min, s.val_min), (s.hue_low_max, 255, 255))
+    high = cv2.inRange(hsv, (s.hue_high_min, s.sat_min, s.val_min), (180, 255, 255))
+    mask = cv2.bitwise_or(low, high)
+    if s.open_kernel > 1:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (s.open_kernel, s.open_kernel))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+    return mask
+
+
+def detect_markers(image_bgr, settings: DetectorSettings | None = None, **overrides) -> list[Marker]:
+    """Red markers in a BGR uint8 image, largest first; [] when there is none.
+
+    ``settings`` (a ``DetectorSettings``) or keyword overrides of its fields, e.g. ``min_area=50``.
+    """
+    s = replace(settings or DEFAULT_SETTINGS, **overrides) if overrides else (settings or DEFAULT_SETTINGS)
+    hsv = cv2.cvtColor(check_image(image_bgr), cv2.COLOR_BGR2HSV)
+    mask = red_mask(None, s, hsv=hsv)
+    markers = []
+    for contour in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[-2]:
+        perimeter = cv2.arcLength(contour, closed=True)
+        # The contour runs through the centres of the edge pixels, so the blob covers about half a
+        # pixel more all round: polygon area + perimeter / 2 approximates its pixel count.
+        if cv2.contourArea(contour) + 0.5 * perimeter < s.min_area:
+            continue
+        x, y, w, h = cv2.boundingRect(contour)
+        blob = np.zeros((h, w), np.uint8)
+        cv2.drawContours(blob, [contour], -1, 1, thickness=-1, offset=(-x, -y))
+        blob &= mask[y : y + h, x : x + w] > 0  # keep holes out
+        M = cv2.moments(blob, binaryImage=True)
+        area = M["m00"]
+        circularity = min(1.0, 4.0 * math.pi * area / (perimeter + math.pi) ** 2)
+        if not s.min_area <= area <= s.max_area or circularity < s.min_circularity:
+            continue
+        center = (x + M["m10"] / area, y + M["m01"] / area)
+        markers.append(Marker(center, float(area), circularity, _mean_hsv(hsv[y : y + h, x : x + w], blob), (x, y, w, h)))
+    markers.sort(key=lambda m: m.area, reverse=True)
+    return markers
+
+
+def _mean_hsv(hsv_roi: np.ndarray, blob: np.ndarray) -> tuple[float, float, float]:
+    """Mean colour of the blob's pixels; the hue is averaged on the circle (red wraps around 0)."""
+    pix = hsv_roi[blob.astype(bool)].astype(float)
+    angle = pix[:, 0] * (math.pi / 90.0)
+    hue = math.degrees(math.atan2(np.sin(angle).mean(), np.cos(angle).mean())) / 2.0
+    return (hue % 180.0, float(pix[:, 1].mean()), float(pix[:, 2].mean()))
+
+
+def draw_markers(image_bgr, markers, color=(0, 255, 255), label: bool = True) -> np.ndarray:
+    """A copy of the image with each marker's equivalent circle, centre cross and index (0 = largest)."""
+    out = check_image(image_bgr).copy()
+    for k, m in enumerate(markers):
+        c = (int(round(m.center[0] * 16)), int(round(m.center[1] * 16)))  # 4 fractional bits
+        cv2.circle(out, c, int(round(m.radius * 16)), color, 1, cv2.LINE_AA, shift=4)
+        cv2.drawMarker(out, (int(round(m.center[0])), int(round(m.center[1]))), color, cv2.MARKER_CROSS, 9, 1)
+        if label:
+            org = (int(m.center[0] + m.radius + 3), int(m.center[1] - m.radius))
+            cv2.putText(out, str(k), org, cv2.FONT_HERSHEY_SIMPLEX, 0.45, color, 1, cv2.LINE_AA)
+    return out
+
+
+def detect_2018(image_bgr):
+    """The 2018 detector, unchanged: centroid (int x, int y) of the largest red contour, or None.
+
+    No noise removal, no minimum area, integer (truncated) centroid, 2018 thresholds. Kept to compare.
+    """
+    hsv = cv2.cvtColor(check_image(image_bgr), cv2.COLOR_BGR2HSV)
+    (lo0, hi0), (lo1, hi1) = RED_BANDS_2018
+    mask = cv2.inRange(hsv, np.array(lo0), np.array(hi0)) + cv2.inRange(hsv, np.array(lo1), np.array(hi1))
+    contours = cv2.findContours(mask.copy(), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[-2]
+    if not contours:
+        return None
+    c = max(contours, key=cv2.contourArea)
+    cv2.minEnclosingCircle(c)  # 2018 computed it for drawing only (radius > 10)
+    M = cv2.moments(c)
+    if int(M["m00"]) == 0:
+        return None
+    return int(M["m10"] / M["m00"]), int(M["m01"] / M["m00"])
+
+
+def synthetic_frame(centers, radius=12.0, size=(640, 480), bgr=(30, 30, 200), noise=6.0, seed=0) -> np.ndarray:
+    """A test frame: grey gradient background, Gaussian noise (sigma in grey levels), anti-aliased discs.
+
+    ``centers`` (N, 2) pixels (sub-pixel allowed), ``radius`` pixels, ``size`` (width, height).
+    """
+    w, h = size
+    rng = np.random.default_rng(seed)
+    x = np.linspace(90, 170, w)[None, :]
+    y = np.linspace(-20, 20, h)[:, None]
+    img = np.repeat((x + y)[:, :, None], 3, axis=2)
+    img[..., 0] += 10  # slightly blue-grey table
+    img = np.clip(img + rng.normal(0, noise, img.shape), 0, 255).astype(np.uint8)
+    for c in np.asarray(centers, dtype=float).reshape(-1, 2):
+        ci = (int(round(c[0] * 256)), int(round(c[1] * 256)))
+        cv2.circle(img, ci, int(round(radius * 256)), bgr, -1, cv2.LINE_AA, shift=8)
+    return img
+
+
+def main():
+    """Detect markers in a synthetic frame and print them next to the truth and the 2018 answer."""
+    truth = [(320.3, 240.7), (100.5, 400.25)]
+    img = synthetic_frame(truth, radius=10)
+    for m in detect_markers(img):
+        print(f"marker at ({m.center[0]:.2f}, {m.center[1]:.2f}) px, area {m.area:.0f} px, "
+              f"circularity {m.circularity:.2f}, mean HSV {tuple(round(v) for v in m.mean_hsv)}")
+    print(f"truth {truth}; the 2018 detector says {detect_2018(img)}")
+
+
+if __name__ == "__main__":
+    main()
