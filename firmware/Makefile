@@ -1,0 +1,86 @@
+# Builds the ARPA arm firmware (arpa_arm/) for the Arduino Mega 2560 with Debian's avr toolchain, and the
+# simavr-based simulator (simulator/). Everything goes to build/ (not tracked).
+#   make -C firmware            firmware ELF + HEX and the simulator
+#   make -C firmware upload PORT=/dev/ttyACM0
+# Needs: gcc-avr avr-libc arduino-core-avr (firmware), gcc simavr libsimavr-dev (simulator).
+ARDUINO_DIR ?= /usr/share/arduino/hardware/arduino/avr
+BUILD ?= build
+SKETCH := arpa_arm
+PORT ?= /dev/ttyACM0
+
+MCU := atmega2560
+F_CPU := 16000000L
+CORE_DIR := $(ARDUINO_DIR)/cores/arduino
+VARIANT_DIR := $(ARDUINO_DIR)/variants/mega
+
+CC := avr-gcc
+CXX := avr-g++
+AR := avr-gcc-ar
+OBJCOPY := avr-objcopy
+SIZE := avr-size
+
+# As the Arduino IDE's platform.txt; -DDECIMAL_DIG works around gcc 5.4's float.h hiding it from C++.
+DEFS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10807 -DARDUINO_AVR_MEGA2560 -DARDUINO_ARCH_AVR \
+        -DDECIMAL_DIG=__DECIMAL_DIG__
+INCLUDES := -I$(CORE_DIR) -I$(VARIANT_DIR)
+COMMON := -c -g -Os -ffunction-sections -fdata-sections -MMD -flto
+CFLAGS := $(COMMON) -std=gnu11 -fno-fat-lto-objects
+CXXFLAGS := $(COMMON) -std=gnu++11 -fpermissive -fno-exceptions -fno-threadsafe-statics -Wno-error=narrowing
+SKETCH_WARN := -Wall -Wextra -Werror
+LDFLAGS := -w -Os -g -flto -fuse-linker-plugin -Wl,--gc-sections -mmcu=$(MCU)
+
+CORE_C := $(wildcard $(CORE_DIR)/*.c)
+CORE_CPP := $(wildcard $(CORE_DIR)/*.cpp)
+CORE_S := $(wildcard $(CORE_DIR)/*.S)
+CORE_OBJS := $(patsubst $(CORE_DIR)/%,$(BUILD)/core/%.o,$(CORE_C) $(CORE_CPP) $(CORE_S))
+SKETCH_CPP := $(wildcard $(SKETCH)/*.cpp)
+SKETCH_OBJS := $(patsubst $(SKETCH)/%,$(BUILD)/sketch/%.o,$(SKETCH_CPP)) $(BUILD)/sketch/$(SKETCH).ino.o
+
+ELF := $(BUILD)/$(SKETCH).elf
+HEX := $(BUILD)/$(SKETCH).hex
+SIM := $(BUILD)/arpa_sim
+
+.PHONY: all firmware simulator upload clean
+all: firmware simulator
+firmware: $(HEX)
+simulator: $(SIM)
+
+$(BUILD)/core/%.c.o: $(CORE_DIR)/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -w $(DEFS) $(INCLUDES) $< -o $@
+$(BUILD)/core/%.cpp.o: $(CORE_DIR)/%.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) -w $(DEFS) $(INCLUDES) $< -o $@
+$(BUILD)/core/%.S.o: $(CORE_DIR)/%.S
+	@mkdir -p $(dir $@)
+	$(CC) -c -g -x assembler-with-cpp -flto -MMD $(DEFS) $(INCLUDES) $< -o $@
+$(BUILD)/core.a: $(CORE_OBJS)
+	rm -f $@
+	$(AR) rcs $@ $^
+
+# Our code: warnings on, and they are errors.
+$(BUILD)/sketch/%.cpp.o: $(SKETCH)/%.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) $(SKETCH_WARN) $(DEFS) $(INCLUDES) -I$(SKETCH) $< -o $@
+$(BUILD)/sketch/$(SKETCH).ino.o: $(SKETCH)/$(SKETCH).ino
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS) $(SKETCH_WARN) $(DEFS) $(INCLUDES) -I$(SKETCH) -x c++ -include Arduino.h $< -o $@
+
+$(ELF): $(SKETCH_OBJS) $(BUILD)/core.a
+	$(CC) $(LDFLAGS) -o $@ $(SKETCH_OBJS) $(BUILD)/core.a -L$(BUILD) -lm
+	$(SIZE) $@
+$(HEX): $(ELF)
+	$(OBJCOPY) -O ihex -R .eeprom $< $@
+
+# The simulator links libsimavr (GPL-3): built from source here, never committed as a binary.
+$(SIM): simulator/arpa_sim.c
+	@mkdir -p $(dir $@)
+	gcc -O2 -Wall -Wextra -Werror -I/usr/include/simavr $< -o $@ -lsimavr -lutil
+
+upload: $(HEX)
+	avrdude -p $(MCU) -c wiring -P $(PORT) -b 115200 -D -U flash:w:$(HEX):i
+
+clean:
+	rm -rf $(BUILD)
+
+-include $(wildcard $(BUILD)/*/*.d)
