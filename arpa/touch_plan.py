@@ -40,11 +40,11 @@ class TouchPlan:
 
 
 def clearance(model: ArmModel, q_from, q_to, samples: int = 24) -> tuple[float, float]:
-    """Lowest height (m) of joints 2..5 and of the tip along the joint-space segment q_from -> q_to."""
+    """Lowest height (m) of the elbow, wrist and pointer joints, and of the tip, along q_from -> q_to."""
     s = np.linspace(0.0, 1.0, samples)[:, None]
     q = (1 - s) * np.asarray(q_from, dtype=float) + s * np.asarray(q_to, dtype=float)
     z = joint_frames(model, q)[:, :, 2, 3]
-    return float(z[:, 1:5].min()), float(z[:, 5].min())
+    return float(z[:, 2:5].min()), float(z[:, 5].min())
 
 
 def plan_touch(
