@@ -76,7 +76,9 @@ class Refused(Exception):
 class Controller:
     """Runs touch cycles on any ArmInterface, with any camera that has ``read() -> BGR image``."""
 
-    def __init__(self, arm: ArmInterface, camera, calibration, config: ControllerConfig | None = None, detector=None):
+    def __init__(self, arm: ArmInterface, camera, calibration, config: ControllerConfig | None = None, detector=None,
+                 on_transition=None):
+        """on_transition(state) is called on entering each state (for a status display, or a lesson's what-if)."""
         if detector is None:
             from arpa.vision import detect_markers as detector
         self.arm = arm
@@ -85,6 +87,7 @@ class Controller:
         self.calibration = calibration
         self.config = config or ControllerConfig()
         self.detect = detector
+        self.on_transition = on_transition
         self.ready_signal = ReadySignal()
         self.state = State.IDLE
         self.last_frame = None
@@ -233,6 +236,8 @@ class Controller:
     def _enter(self, state: State) -> None:
         self.state = state
         self._log(f"-> {state.value}")
+        if self.on_transition is not None:
+            self.on_transition(state)
 
     def _log(self, message: str) -> None:
         t_arm = self.arm.now() - getattr(self, "_t0", self.arm.now())

@@ -76,16 +76,13 @@ def record_of(result: CycleResult, target_xy, table_z: float = 0.0) -> dict:
 
 
 def calibrate_in_twin(twin, camera, marker_id: int, frames_per_point: int = 5):
-    """The calibration procedure of lesson 06, with the twin placing the marker at each reference point."""
-    from arpa.calibration_procedure import run_calibration
+    """The calibration procedure of lesson 06, with the twin placing the marker at each reference point.
 
-    return run_calibration(
-        camera,
-        REFERENCE_XY,
-        place=lambda xy: twin.move_marker(marker_id, xy),
-        frames_per_point=frames_per_point,
-        verify_xy=VERIFY_XY,
-    )
+    Returns (TableCalibration, CalibrationReport)."""
+    from arpa.calibration_procedure import run_calibration, twin_placer
+
+    return run_calibration(camera, REFERENCE_XY, place=twin_placer(twin, marker_id),
+                           frames_per_point=frames_per_point, verify_xy=VERIFY_XY, out=None)
 
 
 def run_demo(
@@ -132,15 +129,18 @@ def run_demo(
             camera = Webcam(camera_index)
             closers.append(camera)
             log("calibration: place the marker at each reference point when asked")
-            calibration = run_calibration(camera, REFERENCE_XY, place=None, verify_xy=VERIFY_XY)
+            calibration, report = run_calibration(camera, REFERENCE_XY, place=None, verify_xy=VERIFY_XY)
         else:
             camera = TwinCamera(twin)
             marker = twin.add_marker(REFERENCE_XY[0])
             log("calibrating the camera: the twin moves the marker to 4 reference points ...")
-            calibration = calibrate_in_twin(twin, camera, marker)
+            calibration, report = calibrate_in_twin(twin, camera, marker)
             twin.remove_marker(marker)
-        log(f"  calibration: {_calibration_summary(calibration)}")
-        controller = Controller(arm, camera, _calibration_of(calibration), config)
+        log(f"  calibration: verification point off by {report.verification_error_mm:.2f} mm "
+            f"({'passed' if report.passed else 'FAILED'})")
+        if not report.passed:
+            raise RuntimeError(f"camera calibration failed its verification point:\n{report}")
+        controller = Controller(arm, camera, calibration, config)
         records = []
         marker = None
         for i, target in enumerate(targets):
@@ -177,18 +177,6 @@ def run_demo(
         if path is not None:
             log(f"{label}: {path}")
     return DemoOutputs(records, json_out, html_path, png_path, code)
-
-
-def _calibration_of(result):
-    """run_calibration may return the calibration itself or a (calibration, report) pair."""
-    return result[0] if isinstance(result, tuple) else result
-
-
-def _calibration_summary(result) -> str:
-    cal = _calibration_of(result)
-    err = getattr(cal, "reprojection_error_mm", None)
-    err = err() if callable(err) else err
-    return f"homography from 4 points, fit error {err:.2f} mm" if err is not None else "done"
 
 
 def _cycle_line(i: int, rec: dict) -> str:
