@@ -1,0 +1,411 @@
+"""Closed-form inverse kinematics of a base yaw + four parallel pitch joints (the ARPA pointer arm).
+
+Geometry (derived step by step in lesson 04). With every pitch axis parallel, the arm is a base yaw
+followed by a planar 4-link chain living in one vertical plane, the *arm plane*. The plane turns with the
+base; a lateral offset ``e`` (the report2018 set's d2 = 3 cm along the shoulder axis) shifts it sideways
+off the base axis.
+
+1. Base yaw: the target (x, y) must lie in the arm plane, ``-x sin(psi) + y cos(psi) = e``, so
+   ``psi = atan2(y, x) - asin(e / rho)`` ("facing", in-plane radius ``r = +sqrt(rho^2 - e^2)``) or
+   ``psi = atan2(y, x) - pi + asin(e / rho)`` ("away", ``r = -sqrt(rho^2 - e^2)``, leaning backwards).
+2. Pointer: with the pointer pitch chosen, the pointer joint sits at ``P5 = P - L4 u(phi4)``.
+3. Hand: the task leaves one angle free, the pitch of the hand link (wrist joint -> pointer joint);
+   with it chosen, the wrist sits at ``W = P5 - L3 u(phi3)``.
+4. Shoulder and elbow: the two-link law of cosines, ``cos(elbow) = (|W|^2 - L1^2 - L2^2) / (2 L1 L2)``,
+   two branches (elbow angle positive or negative).
+
+In the arm plane, angles ``phi`` are measured from the vertical towards the arm's forward direction and
+``u(phi) = (sin phi, cos phi)`` is (horizontal, vertical). Pitches given to users (pointer and hand) are
+angles to the horizontal in the arm plane, measured from the horizontal direction pointing away from the
+base axis towards the target side: 0 = horizontal outwards, +pi/2 = straight up, -pi/2 = straight down,
++-pi = horizontal back towards the base axis.
+
+Choosing the free angles (the rule ``arpa.ik.solve`` uses):
+
+* Hand pitch: every joint limit turns into a few boundary values of the hand angle (each one a
+  ``cos(angle - c) = k`` equation, solved exactly), so the hand angles that keep every joint inside its
+  limits form a union of intervals, found exactly. The default takes the middle of the widest interval
+  (the posture that stays farthest from the limits); with a seed, the interval middle closest to the seed.
+* Pointer pitch (when not given): straight down (-pi/2) if its widest hand interval is at least
+  ``COMFORT_HAND_RANGE`` wide, otherwise the steepest pitch on a 2 deg grid whose hand interval is that
+  wide, otherwise the pitch with the widest hand interval (a finer 0.25 deg grid if the 2 deg grid finds
+  none). Straight down is preferred because the table controller touches markers on the table from above:
+  a vertical pointer meets the marker at the same spot whatever the small height error, and keeps the
+  links clear of the table.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from arpa.model import ArmModel
+
+TWO_PI = 2.0 * math.pi
+DOWN = -math.pi / 2
+COMFORT_HAND_RANGE = math.radians(2.0)  # hand-angle interval this wide leaves ~1 deg to the nearest limit
+PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 2.0))
+FINE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 0.25))
+_ANGLE_TOL = 1e-9  # rad: a joint this close to its limit counts as inside (the limits are checked to 1e-12 after)
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """An arm whose closed form applies, as base yaw + planar 4-link chain (metres, radians).
+
+    height, radial: the shoulder axis in the arm plane (above the base frame origin, out from the base
+    axis); lateral: offset of the arm plane from the base axis along the pitch axes; lengths: shoulder ->
+    elbow -> wrist -> pointer joint -> tip; sign: +1 if a positive pitch angle turns phi forwards.
+    """
+
+    height: float
+    radial: float
+    lateral: float
+    lengths: np.ndarray  # (4,)
+    sign: float
+    offsets: np.ndarray  # (5,) constant D-H theta part of joints 1..5
+    tool_offset: float
+    limits: np.ndarray  # (5, 2)
+    centers: np.ndarray  # (5,)
+
+    @property
+    def reach(self) -> float:
+        """Longest distance from the shoulder axis to the tip (all links in a line), metres."""
+        return float(np.sum(self.lengths))
+
+
+def why_not_closed_form(arm: ArmModel) -> str:
+    """Empty string if the closed form covers this arm, else the reason it does not."""
+    tol = 1e-9
+    if abs(arm.alpha[0]) > tol or abs(arm.a[0]) > tol:
+        return "joint 1 is not a yaw about the base z axis (alpha_0 and a_0 must be 0)"
+    if abs(abs(arm.alpha[1]) - math.pi / 2) > tol:
+        return "joint 2 is not a pitch joint (alpha_1 must be +-90 deg)"
+    if np.any(np.abs(arm.alpha[2:]) > tol):
+        return "joints 2-5 (and the tool) are not all parallel (alpha_2..alpha_5 must be 0)"
+    return ""
+
+
+def planar_arm(arm: ArmModel) -> PlanarArm | None:
+    """The arm as yaw + planar chain, or None if its geometry is outside the closed form (see why_not_closed_form)."""
+    if why_not_closed_form(arm):
+        return None
+    limits = np.asarray(arm.joint_limits, dtype=float)
+    return PlanarArm(
+        height=float(arm.d[0]),
+        radial=float(arm.a[1]),
+        lateral=float(-math.sin(arm.alpha[1]) * np.sum(arm.d[1:])),
+        lengths=np.array(arm.a[2:6], dtype=float),
+        sign=float(-np.sign(math.sin(arm.alpha[1]))),
+        offsets=np.array(arm.theta_offset[:5], dtype=float),
+        tool_offset=float(arm.theta_offset[5]),
+        limits=limits,
+        centers=limits.mean(axis=1),
+    )
+
+
+def _wrap(angle, center=0.0):
+    """Angle(s) wrapped into [center - pi, center + pi)."""
+    return (angle - center + math.pi) % TWO_PI - math.pi + center
+
+
+def _direction_angle(sigma, pitch):
+    """In-plane angle phi (from vertical) of a link with this pitch on the sigma side (+1 facing, -1 away)."""
+    return np.arctan2(sigma * np.cos(pitch), np.sin(pitch))
+
+
+def _pitch_of(sigma, phi):
+    """Inverse of _direction_angle: pitch to the horizontal, outward positive."""
+    return np.arctan2(np.cos(phi), sigma * np.sin(phi))
+
+
+def yaw_branches(pa: PlanarArm, x, y, yaw_default=0.0):
+    """Base joint angle q1 and signed in-plane radius r for the two base branches.
+
+    x, y: (...) target in the base frame (m). Returns q1 (..., 2), r (..., 2), sigma (2,) and a mask
+    (...) that is False where the target lies closer to the base axis than the lateral offset allows.
+    A target on the base axis (with no offset) gets the yaw ``yaw_default`` (e.g. the seed's).
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    e = pa.lateral
+    rho2 = x * x + y * y
+    inside = rho2 >= e * e
+    rho = np.sqrt(rho2)
+    on_axis = rho < 1e-12
+    az = np.where(on_axis, np.asarray(yaw_default, dtype=float) + pa.offsets[0], np.arctan2(y, x))
+    if e == 0.0:
+        shift = np.zeros_like(rho)
+    else:
+        shift = np.arcsin(np.clip(e / np.where(on_axis, 1.0, rho), -1.0, 1.0))
+    radius = np.sqrt(np.maximum(rho2 - e * e, 0.0))
+    psi = np.stack([az - shift, az - math.pi + shift], axis=-1)
+    q1 = _wrap(psi - pa.offsets[0], pa.centers[0])
+    r = np.stack([radius, -radius], axis=-1)
+    return q1, r, np.array([1.0, -1.0]), inside
+
+
+def planar_joints(pa: PlanarArm, R, H, phi4, phi3, elbow):
+    """Joints 2..5 reaching the in-plane target (R, H) relative to the shoulder, all arrays broadcast.
+
+    phi4, phi3: in-plane angles of the pointer and hand links; elbow: +1 or -1 (branch).
+    Returns q (..., 4) radians wrapped around the limit centres, and a mask of geometric validity
+    (the wrist within the shoulder-elbow annulus).
+    """
+    L1, L2, L3, L4 = pa.lengths
+    wr = R - L4 * np.sin(phi4) - L3 * np.sin(phi3)
+    wh = H - L4 * np.cos(phi4) - L3 * np.cos(phi3)
+    c = (wr * wr + wh * wh - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    valid = np.abs(c) <= 1.0 + 1e-12
+    eps = elbow * np.arccos(np.clip(c, -1.0, 1.0))
+    phi1 = np.arctan2(wr, wh) - np.arctan2(L2 * np.sin(eps), L1 + L2 * np.cos(eps))
+    phi2 = phi1 + eps
+    s, off, ctr = pa.sign, pa.offsets, pa.centers
+    parts = np.broadcast_arrays(
+        _wrap(s * (phi1 - math.pi / 2) - off[1], ctr[1]),
+        _wrap(s * eps - off[2], ctr[2]),
+        _wrap(s * (phi3 - phi2) - off[3], ctr[3]),
+        _wrap(s * (phi4 - phi3) - off[4], ctr[4]),
+    )
+    return np.stack(parts, axis=-1), valid
+
+
+def _limit_excess(pa: PlanarArm, q):
+    """How far each joint of q (..., 5) lies outside its limits (0 inside), radians."""
+    return np.maximum(pa.limits[:, 0] - q, 0.0) + np.maximum(q - pa.limits[:, 1], 0.0)
+
+
+def _cos_roots(center, k):
+    """The two angles t with cos(t - center) = k (NaN where |k| > 1)."""
+    a = np.arccos(np.where(np.abs(k) <= 1.0, k, np.nan))
+    return center + a, center - a
+
+
+def hand_boundaries(pa: PlanarArm, p5r, p5h, phi4):
+    """All hand angles phi3 at which some joint meets a limit or the reach changes: (..., 18), NaN if absent."""
+    L1, L2, L3, _ = pa.lengths
+    s, off, lim = pa.sign, pa.offsets, pa.limits
+    rho2 = p5r * p5r + p5h * p5h
+    rho = np.maximum(np.sqrt(rho2), 1e-300)
+    g5 = np.arctan2(p5r, p5h)
+    roots = []
+    # |W|^2 = K: full stretch, full fold, and the elbow at either limit.
+    for K in ((L1 + L2) ** 2, (L1 - L2) ** 2, *(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(lim[2] + off[2]))):
+        roots += _cos_roots(g5, (rho2 + L3 * L3 - K) / (2 * L3 * rho))
+    # The shoulder at either limit: |P5 - E - L3 u(phi3)| = L2 with the elbow point E fixed.
+    for q2 in lim[1]:
+        phi1 = math.pi / 2 + s * (q2 + off[1])
+        vr, vh = p5r - L1 * math.sin(phi1), p5h - L1 * math.cos(phi1)
+        rv = np.maximum(np.sqrt(vr * vr + vh * vh), 1e-300)
+        roots += _cos_roots(np.arctan2(vr, vh), (rv * rv + L3 * L3 - L2 * L2) / (2 * L3 * rv))
+    # The wrist at either limit: forearm and hand form a rigid link of length m from the elbow point.
+    for q4 in lim[3]:
+        delta = s * (q4 + off[3])
+        m2 = L2 * L2 + L3 * L3 + 2 * L2 * L3 * math.cos(delta)
+        bend = math.atan2(L3 * math.sin(delta), L2 + L3 * math.cos(delta))
+        for phi1 in _cos_roots(g5, (rho2 + L1 * L1 - m2) / (2 * L1 * rho)):
+            phi2 = np.arctan2(p5r - L1 * np.sin(phi1), p5h - L1 * np.cos(phi1)) - bend
+            roots.append(phi2 + delta)
+    # The pointer joint at either limit.
+    for q5 in lim[4]:
+        roots.append(phi4 - s * (q5 + off[4]) + 0.0 * rho)
+    return np.stack(roots, axis=-1)
+
+
+def hand_intervals(pa: PlanarArm, q1, R, H, phi4):
+    """Exact feasible hand-angle intervals for given base branches and pointer angle, all broadcast.
+
+    Returns (mid, width, q) with a trailing (18, 2) = (interval, elbow branch): mid the interval middle
+    (in-plane phi3), width its length (0 where the interval is infeasible), q (..., 18, 2, 5) the joints
+    at the middle, plus the least limit violation seen (..., ) for the reason messages.
+    """
+    L4 = pa.lengths[3]
+    p5r = R - L4 * np.sin(phi4)
+    p5h = H - L4 * np.cos(phi4)
+    b = hand_boundaries(pa, p5r, p5h, phi4)
+    b = _wrap(b, phi4[..., None])
+    b = np.sort(b, axis=-1)  # NaN last
+    n = np.sum(~np.isnan(b), axis=-1, keepdims=True)
+    j = np.arange(b.shape[-1])
+    nxt_idx = np.where(j + 1 < n, j + 1, 0)
+    nxt = np.take_along_axis(b, nxt_idx, axis=-1) + np.where(j + 1 < n, 0.0, TWO_PI)
+    present = j < n
+    width = np.where(present, nxt - b, 0.0)
+    mid = np.where(present, 0.5 * (b + nxt), phi4[..., None])
+    elbow = np.array([1.0, -1.0])
+    qp, valid = planar_joints(pa, R[..., None, None], H[..., None, None], phi4[..., None, None],
+                              mid[..., None], elbow)
+    q = np.concatenate([np.broadcast_to(q1[..., None, None, None], qp.shape[:-1] + (1,)), qp], axis=-1)
+    excess = np.where(valid[..., None], _limit_excess(pa, q), np.inf)
+    worst = np.max(excess, axis=-1)
+    feasible = present[..., None] & (worst <= _ANGLE_TOL)
+    width = np.where(feasible, width[..., None], 0.0)
+    return mid, width, q, worst
+
+
+def planar_target(pa: PlanarArm, targets, yaw_default=0.0):
+    """Base branches and in-plane targets for targets (..., 3): q1, R, H (..., 2) and sigma (2,), inside (...)."""
+    q1, r, sigma, inside = yaw_branches(pa, targets[..., 0], targets[..., 1], yaw_default)
+    R = r - pa.radial
+    H = np.broadcast_to((targets[..., 2] - pa.height)[..., None], R.shape)
+    return q1, R, H, sigma, inside
+
+
+def tip_positions(pa: PlanarArm, q):
+    """Forward kinematics of the planar model: q (..., 5) -> tip (..., 3), metres (same as kinematics.tip_position)."""
+    q = np.asarray(q, dtype=float)
+    s, off = pa.sign, pa.offsets
+    phi = math.pi / 2 + s * np.cumsum(q[..., 1:] + off[1:], axis=-1)
+    r = pa.radial + np.sum(pa.lengths * np.sin(phi), axis=-1)
+    h = pa.height + np.sum(pa.lengths * np.cos(phi), axis=-1)
+    psi = q[..., 0] + off[0]
+    c, sn = np.cos(psi), np.sin(psi)
+    e = pa.lateral
+    return np.stack([r * c - e * sn, r * sn + e * c, h], axis=-1)
+
+
+def _pointer_phi(pa: PlanarArm, sigma, pitch):
+    """In-plane angle of the tip link for a pointer (tool x axis) pitch."""
+    return _direction_angle(sigma, pitch) - pa.sign * pa.tool_offset
+
+
+@dataclass
+class Choice:
+    """What the closed form picked for a batch of N targets (arrays of length N)."""
+
+    q: np.ndarray  # (N, 5) rad, NaN where nothing is feasible
+    ok: np.ndarray  # (N,) bool
+    pitch: np.ndarray  # (N,) rad, the pointer pitch used
+    hand_pitch: np.ndarray  # (N,) rad
+    hand_range: np.ndarray  # (N,) rad, width of the chosen hand interval
+    worst: np.ndarray  # (N,) least limit violation seen, rad (inf if no geometric solution)
+    worst_q: np.ndarray  # (N, 5) the configuration with that violation (unclipped)
+
+
+def _pick(pa, q1, R, H, sigma, phi4, seeds):
+    """Evaluate the hand intervals at pointer angles phi4 (N, P, 2) and pick per (N, P) the best interval."""
+    mid, width, q, worst = hand_intervals(pa, q1[:, None, :], R[:, None, :], H[:, None, :], phi4)
+    n, p = width.shape[:2]
+    flat_w = width.reshape(n, p, -1)
+    flat_q = q.reshape(n, p, -1, 5)
+    if seeds is None:
+        score = flat_w
+    else:
+        d = _wrap(flat_q - seeds[:, None, None, :])
+        score = np.where(flat_w > 0, -np.sum(d * d, axis=-1), -np.inf)
+    best = np.argmax(score, axis=-1)
+    take = best[..., None]
+    chosen_w = np.take_along_axis(flat_w, take, axis=-1)[..., 0]
+    chosen_q = np.take_along_axis(flat_q, take[..., None], axis=-2)[..., 0, :]
+    # The hand pitch of the chosen interval: mid has shape (n, p, 2, 18); elbow is the last axis of width.
+    k = best // 2  # index over (sigma, interval)
+    sig = np.repeat(sigma[:, None], mid.shape[-1], axis=1).reshape(-1)
+    chosen_mid = np.take_along_axis(mid.reshape(n, p, -1), k[..., None], axis=-1)[..., 0]
+    chosen_hand = _pitch_of(sig[k], chosen_mid)
+    flat_worst = worst.reshape(n, p, -1)
+    wi = np.argmin(flat_worst, axis=-1)
+    worst_val = np.take_along_axis(flat_worst, wi[..., None], axis=-1)[..., 0]
+    worst_q = np.take_along_axis(flat_q, wi[..., None, None], axis=-2)[..., 0, :]
+    return chosen_w, chosen_q, chosen_hand, worst_val, worst_q
+
+
+def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=64) -> Choice:
+    """The default closed-form choice for targets (N, 3); pitch None (free) or (N,) radians; seeds (N, 5) or None."""
+    targets = np.asarray(targets, dtype=float)
+    n = targets.shape[0]
+    yaw_default = 0.0 if seeds is None else seeds[:, 0]
+    q1, R, H, sigma, inside = planar_target(pa, targets, yaw_default)
+    fixed = pitch is not None
+    first = np.full(n, DOWN) if not fixed else np.asarray(pitch, dtype=float)
+    phi4 = _pointer_phi(pa, sigma, first[:, None])[:, None, :]
+    w, q, hand, worst, worst_q = _pick(pa, q1, R, H, sigma, phi4, seeds)
+    out = Choice(q=q[:, 0], ok=w[:, 0] > 0, pitch=first.copy(), hand_pitch=hand[:, 0], hand_range=w[:, 0],
+                 worst=worst[:, 0], worst_q=worst_q[:, 0])
+    if not fixed:
+        todo = np.flatnonzero(w[:, 0] < COMFORT_HAND_RANGE)
+        for start in range(0, todo.size, chunk):
+            idx = todo[start:start + chunk]
+            _scan_pitch(pa, out, idx, q1[idx], R[idx], H[idx], sigma, None if seeds is None else seeds[idx])
+    out.ok &= inside
+    out.q[~out.ok] = np.nan
+    return out
+
+
+def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
+    """Pointer pitch for targets idx: the steepest grid pitch with a comfortable hand range, else the widest."""
+    for grid in (PITCH_GRID, FINE_PITCH_GRID):
+        phi4 = np.repeat(_pointer_phi(pa, sigma, grid[:, None])[None], idx.size, axis=0)
+        w, q, hand, worst, worst_q = _pick(pa, q1, R, H, sigma, phi4, seeds)
+        steepness = np.abs(_wrap(grid - DOWN))
+        key = np.where(w >= COMFORT_HAND_RANGE, -steepness, np.where(w > 0, w - 10.0, -np.inf))
+        best = np.argmax(key, axis=1)
+        rows = np.arange(idx.size)
+        bw = w[rows, best]
+        better = bw > out.hand_range[idx]
+        sel = idx[better]
+        out.q[sel] = q[rows, best][better]
+        out.pitch[sel] = grid[best][better]
+        out.hand_pitch[sel] = hand[rows, best][better]
+        out.hand_range[sel] = bw[better]
+        out.ok[sel] = True
+        wi = np.argmin(worst, axis=1)
+        wv = worst[rows, wi]
+        lower = wv < out.worst[idx]
+        out.worst[idx[lower]] = wv[lower]
+        out.worst_q[idx[lower]] = worst_q[rows, wi][lower]
+        left = out.hand_range[idx] <= 0
+        if not left.any():
+            return
+        idx, q1, R, H = idx[left], q1[left], R[left], H[left]
+        seeds = None if seeds is None else seeds[left]
+
+
+def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
+    """Every closed-form branch for one target (3,) at pointer pitch (rad).
+
+    With hand_pitch given: the 4 branches (base facing/away x elbow +/-) at that hand pitch, whether or
+    not they are within the limits. Without: the middle of every feasible hand interval of every branch
+    (all within limits). Returns q (K, 5), within-limits mask (K,), base facing (K,), elbow sign (K,),
+    hand pitch (K,).
+    """
+    t = np.asarray(target, dtype=float)[None, :]
+    q1, R, H, sigma, inside = planar_target(pa, t, yaw_default)
+    q1, R, H = q1[0], R[0], H[0]
+    phi4 = _pointer_phi(pa, sigma, pitch)
+    if hand_pitch is not None:
+        phi3 = _direction_angle(sigma, hand_pitch) - 0.0
+        elbow = np.array([1.0, -1.0])
+        qp, valid = planar_joints(pa, R[:, None], H[:, None], phi4[:, None], phi3[:, None], elbow)
+        q = np.concatenate([np.broadcast_to(q1[:, None, None], (2, 2, 1)), qp], axis=-1).reshape(-1, 5)
+        okl = (valid.reshape(-1) & bool(inside[0])) & np.all(_limit_excess(pa, q) <= _ANGLE_TOL, axis=-1)
+        okl &= ~np.isnan(q).any(axis=-1)
+        q[~valid.reshape(-1) | ~bool(inside[0])] = np.nan
+        facing = np.repeat([True, False], 2)
+        el = np.tile(elbow, 2)
+        return q, okl, facing, el, np.full(4, float(hand_pitch))
+    mid, width, q, _ = hand_intervals(pa, q1, R, H, phi4)
+    keep = (width > 0) & bool(inside[0])
+    s_idx, i_idx, e_idx = np.nonzero(keep)
+    qs = q[s_idx, i_idx, e_idx]
+    return (qs, np.ones(len(qs), bool), s_idx == 0, np.array([1.0, -1.0])[e_idx],
+            _pitch_of(sigma[s_idx], mid[s_idx, i_idx]))
+
+
+def main():
+    """Solve a few table points of the default arm and print the joints and the pitch chosen."""
+    from arpa.kinematics import tip_position
+    from arpa.model import load_arm
+
+    arm = load_arm()
+    pa = planar_arm(arm)
+    pts = np.array([[0.12, 0.0, 0.0], [0.10, 0.10, 0.0], [0.06, 0.0, 0.0], [0.19, 0.0, 0.0]])
+    c = choose(pa, pts)
+    for p, ok, q, pitch in zip(pts, c.ok, c.q, c.pitch):
+        err = np.linalg.norm(tip_position(arm, q) - p) if ok else float("nan")
+        print(f"{p} ok={ok} pitch={math.degrees(pitch):7.2f} deg q={np.degrees(q).round(2)} deg err={err:.1e} m")
+
+
+if __name__ == "__main__":
+    main()
