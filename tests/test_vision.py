@@ -1,0 +1,220 @@
+"""Red-marker detection: sub-pixel centres, both red hue bands, noise removal, filters, bad input, shipped images."""
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from arpa.vision import DetectorSettings, Marker, detect_2018, detect_markers, draw_markers, red_mask, synthetic_frame
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+TRUTH = json.loads((DATA / "ground_truth.json").read_text())
+
+
+def hsv_to_bgr(h, s, v):
+    return tuple(int(c) for c in cv2.cvtColor(np.uint8([[[h, s, v]]]), cv2.COLOR_HSV2BGR)[0, 0])
+
+
+# --- synthetic frames ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("radius", [4.0, 7.0, 12.0, 25.0])
+def test_centre_is_sub_pixel_on_anti_aliased_discs(radius):
+    rng = np.random.default_rng(int(radius))
+    errors = []
+    for k in range(15):
+        truth = rng.uniform(60, 420, 2)
+        markers = detect_markers(synthetic_frame([truth], radius=radius, seed=k))
+        assert len(markers) == 1
+        errors.append(np.hypot(*(np.array(markers[0].center) - truth)))
+        assert abs(markers[0].radius - radius) < 1.0  # OpenCV draws anti-aliased discs ~0.5 px larger
+    assert np.median(errors) < 0.2 and max(errors) < 0.35
+
+
+def test_both_ends_of_the_hue_circle_are_red():
+    near_0, near_180 = hsv_to_bgr(3, 220, 200), hsv_to_bgr(176, 220, 200)
+    img = synthetic_frame([(150, 200)], radius=12, bgr=near_0)
+    cv2.circle(img, (450, 200), 12, near_180, -1, cv2.LINE_AA)
+    found = detect_markers(img)
+    assert sorted(round(m.center[0]) for m in found) == [150, 450]
+    # the hue mean is taken on the circle: both read as red (near 0 / 180), not as cyan (90)
+    assert all(min(m.mean_hsv[0], 180 - m.mean_hsv[0]) < 6 for m in found)
+    # with the upper band switched off (hue_high_min=180), the disc at hue 176 is lost
+    only_low = detect_markers(img, hue_high_min=180)
+    assert [round(m.center[0]) for m in only_low] == [150]
+
+
+@pytest.mark.parametrize("name, hsv", [("orange", (15, 255, 230)), ("pink", (165, 150, 240)), ("pale red", (0, 70, 230)),
+                                       ("grey", (0, 10, 200)), ("blue", (110, 200, 200))])
+def test_not_red_is_not_detected(name, hsv):
+    assert detect_markers(synthetic_frame([(320, 240)], radius=12, bgr=hsv_to_bgr(*hsv))) == []
+
+
+def test_largest_first_and_empty_when_nothing():
+    img = synthetic_frame([(100, 100)], radius=8)
+    cv2.circle(img, (400, 300), 20, (30, 30, 200), -1, cv2.LINE_AA)
+    cv2.circle(img, (500, 100), 12, (30, 30, 200), -1, cv2.LINE_AA)
+    radii = [m.radius for m in detect_markers(img)]
+    assert len(radii) == 3 and radii == sorted(radii, reverse=True) and 19 < radii[0] < 22 and 7 < radii[2] < 10
+    # a frame with nothing red gives an empty list, whatever was seen before: nothing stale is kept
+    assert detect_markers(synthetic_frame([])) == []
+    assert detect_2018(synthetic_frame([])) is None
+
+
+def test_speckle_is_removed_but_fools_the_2018_pipeline():
+    rng = np.random.default_rng(3)
+    img = synthetic_frame([], noise=4)
+    ys, xs = rng.integers(0, 480, 400), rng.integers(0, 640, 400)
+    for dy in (0, 1):  # 2x2 red specks: sensor noise, dust, reflections
+        for dx in (0, 1):
+            img[np.minimum(ys + dy, 479), np.minimum(xs + dx, 639)] = (20, 20, 220)
+    assert detect_markers(img) == []
+    assert detect_2018(img) is not None  # 2018 returns a "marker" at a random speck
+    speckle = np.all(img == (20, 20, 220), axis=2)
+    img = synthetic_frame([(321.4, 200.6)], radius=9)
+    img[speckle] = (20, 20, 220)
+    (m,) = detect_markers(img)
+    assert np.hypot(m.center[0] - 321.4, m.center[1] - 200.6) < 0.5
+
+
+def test_area_and_circularity_filters():
+    img = synthetic_frame([])
+    cv2.rectangle(img, (100, 100), (220, 106), (30, 30, 200), -1)  # a red stripe (a cable, a pen)
+    cv2.circle(img, (400, 300), 3, (30, 30, 200), -1)  # too small
+    assert detect_markers(img) == []
+    stripe = detect_markers(img, min_circularity=0.0)
+    assert len(stripe) == 1 and stripe[0].circularity < 0.3
+    disc = detect_markers(synthetic_frame([(300, 200)], radius=10))[0]
+    assert disc.circularity > 0.85
+    assert detect_markers(synthetic_frame([(300, 200)], radius=10), max_area=100) == []
+    # a disc seen at 35 deg tilt is an ellipse: still accepted
+    img = synthetic_frame([])
+    cv2.ellipse(img, (300, 200), (14, int(14 * np.cos(np.radians(35)))), 20, 0, 360, (30, 30, 200), -1, cv2.LINE_AA)
+    assert len(detect_markers(img)) == 1
+
+
+def test_2018_pipeline_reproduced():
+    img = synthetic_frame([(320.7, 240.6)], radius=10)
+    x, y = detect_2018(img)
+    assert isinstance(x, int) and isinstance(y, int)
+    assert (x, y) == (320, 240)  # truncated, as int(m10 / m00) did
+    # 2018's mask is ours with S >= 50 and no opening/filters
+    s2018 = DetectorSettings(sat_min=50, open_kernel=0, min_area=0, min_circularity=0)
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    ref = cv2.inRange(hsv, (0, 50, 50), (10, 255, 255)) + cv2.inRange(hsv, (170, 50, 50), (180, 255, 255))
+    assert np.array_equal(red_mask(img, s2018), ref)
+
+
+def test_draw_markers_returns_an_annotated_copy():
+    img = synthetic_frame([(200, 150)], radius=10)
+    before = img.copy()
+    out = draw_markers(img, detect_markers(img))
+    assert np.array_equal(img, before) and out.shape == img.shape and out.dtype == np.uint8
+    assert np.count_nonzero(np.any(out != img, axis=2)) > 50
+    assert np.array_equal(draw_markers(img, []), img)
+
+
+@pytest.mark.parametrize("bad, error, words", [
+    (np.zeros((0, 0, 3), np.uint8), ValueError, "empty"),
+    (np.zeros((480, 640, 3), np.float32), TypeError, "uint8"),
+    (np.zeros((480, 640), np.uint8), ValueError, "grayscale"),
+    (np.zeros((480, 640, 4), np.uint8), ValueError, "BGRA"),
+    ([[1, 2, 3]], TypeError, "numpy"),
+    (None, TypeError, "numpy"),
+])
+def test_bad_images_raise_clear_errors(bad, error, words):
+    with pytest.raises(error, match=words):
+        detect_markers(bad)
+    with pytest.raises(error):
+        detect_2018(bad)
+
+
+def test_bad_settings_are_refused():
+    for kwargs in (dict(hue_low_max=175), dict(sat_min=300), dict(min_area=-1), dict(min_circularity=2),
+                   dict(min_area=50, max_area=10)):
+        with pytest.raises(ValueError):
+            DetectorSettings(**kwargs)
+    with pytest.raises(TypeError):
+        detect_markers(synthetic_frame([]), no_such_setting=1)
+
+
+# --- the shipped images (data/vision, rendered by the twin) --------------------------------------------
+
+
+def match(markers: list[Marker], truth_px: np.ndarray, tol_px: float = 3.0):
+    """(errors of matched markers, number missed, detections matching no marker)."""
+    errors, used, unmatched = [], set(), []
+    for m in markers:
+        d = np.linalg.norm(truth_px - np.array(m.center), axis=1) if len(truth_px) else np.array([np.inf])
+        j = int(np.argmin(d))
+        if d[j] <= tol_px and j not in used:
+            used.add(j)
+            errors.append(float(d[j]))
+        else:
+            unmatched.append(m)
+    return errors, len(truth_px) - len(used), unmatched
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    """Per set: centroid errors, misses and false detections of detect_markers with default settings."""
+    out = defaultdict(lambda: {"errors": [], "missed": 0, "false": [], "images": 0})
+    for rec in TRUTH["images"]:
+        img = cv2.imread(str(DATA / rec["file"]))
+        assert img is not None and img.shape == (rec["height"], rec["width"], 3)
+        truth = np.array([m["pixel"] for m in rec["markers"]]).reshape(-1, 2)
+        errors, missed, unmatched = match(detect_markers(img), truth)
+        s = out[rec["set"]]
+        s["errors"] += errors
+        s["missed"] += missed
+        s["images"] += 1
+        for m in unmatched:  # name the distractor it sits on
+            dist = [(np.hypot(*(np.array(d["pixel"]) - m.center)), d["kind"]) for d in rec["distractors"]]
+            s["false"].append(min(dist)[1] if dist else "nothing")
+    return out
+
+
+def test_data_set_is_complete_and_small():
+    sets = {r["set"] for r in TRUTH["images"]}
+    assert sets == {"clean", "light", "noise", "blur", "jpeg", "distractors", "empty", "calibration"}
+    files = [p for p in DATA.iterdir() if p.is_file()]
+    assert {r["file"] for r in TRUTH["images"]} | {"ground_truth.json", "README.md"} >= {p.name for p in files}
+    assert sum(p.stat().st_size for p in files) < 4e6
+    tilts = [r["camera"]["tilt_deg"] for r in TRUTH["images"] if r["set"] == "clean"]
+    assert min(tilts) == 0 and max(tilts) == 35
+
+
+def test_clean_set_no_misses_no_false_detections(shipped):
+    s = shipped["clean"]
+    assert s["images"] >= 10 and len(s["errors"]) >= 20
+    assert s["missed"] == 0 and s["false"] == []
+    assert np.median(s["errors"]) <= 0.5
+
+
+@pytest.mark.parametrize("name", ["clean", "light", "noise", "blur", "jpeg", "distractors", "calibration"])
+def test_median_centroid_error_at_most_half_a_pixel(shipped, name):
+    s = shipped[name]
+    assert np.median(s["errors"]) <= 0.5 and np.max(s["errors"]) <= 1.0
+    assert s["missed"] == 0  # every marker found under light, noise, blur and JPEG changes
+
+
+def test_look_alikes(shipped):
+    false = shipped["distractors"]["false"]
+    assert "orange" not in false and "pink" not in false and "nothing" not in false
+    # dark red is red: with the default V >= 50 it is taken for a marker (lesson 05's failure case) ...
+    assert "dark_red" in false
+    # ... and raising val_min rejects it in good light, at the price of losing markers in dim light.
+    for rec in TRUTH["images"]:
+        if rec["set"] == "distractors" and rec["camera"]["light"] == "default":
+            truth = np.array([m["pixel"] for m in rec["markers"]])
+            _, missed, unmatched = match(detect_markers(cv2.imread(str(DATA / rec["file"])), val_min=90), truth)
+            assert missed == 0 and unmatched == []
+    dim = next(r for r in TRUTH["images"] if r["set"] == "light" and r["camera"]["light"] == "dim")
+    assert detect_markers(cv2.imread(str(DATA / dim["file"])), val_min=90) == []
+
+
+def test_empty_images_give_no_marker(shipped):
+    assert shipped["empty"]["images"] == 2 and shipped["empty"]["false"] == []
