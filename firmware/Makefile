@@ -2,6 +2,7 @@
 # simavr-based simulator (simulator/). Everything goes to build/ (not tracked).
 #   make -C firmware            firmware ELF + HEX and the simulator
 #   make -C firmware upload PORT=/dev/ttyACM0
+#   make -C firmware BUILD=build/myarm ARM_DEFS="-DARPA_HOME_US=1500,1472,1472,1472,1472 ..." (see config.h)
 # Needs: gcc-avr avr-libc arduino-core-avr (firmware), gcc simavr libsimavr-dev (simulator).
 ARDUINO_DIR ?= /usr/share/arduino/hardware/arduino/avr
 BUILD ?= build
@@ -21,7 +22,7 @@ SIZE := avr-size
 
 # As the Arduino IDE's platform.txt; -DDECIMAL_DIG works around gcc 5.4's float.h hiding it from C++.
 DEFS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10807 -DARDUINO_AVR_MEGA2560 -DARDUINO_ARCH_AVR \
-        -DDECIMAL_DIG=__DECIMAL_DIG__
+        -DDECIMAL_DIG=__DECIMAL_DIG__ $(ARM_DEFS)
 INCLUDES := -I$(CORE_DIR) -I$(VARIANT_DIR)
 COMMON := -c -g -Os -ffunction-sections -fdata-sections -MMD -flto
 CFLAGS := $(COMMON) -std=gnu11 -fno-fat-lto-objects
@@ -38,9 +39,9 @@ SKETCH_OBJS := $(patsubst $(SKETCH)/%,$(BUILD)/sketch/%.o,$(SKETCH_CPP)) $(BUILD
 
 ELF := $(BUILD)/$(SKETCH).elf
 HEX := $(BUILD)/$(SKETCH).hex
-SIM := $(BUILD)/arpa_sim
+SIM := build/arpa_sim
 
-.PHONY: all firmware simulator upload clean
+.PHONY: all firmware simulator upload clean FORCE
 all: firmware simulator
 firmware: $(HEX)
 simulator: $(SIM)
@@ -58,11 +59,16 @@ $(BUILD)/core.a: $(CORE_OBJS)
 	rm -f $@
 	$(AR) rcs $@ $^
 
+# Rebuild our code when ARM_DEFS change.
+$(BUILD)/arm_defs: FORCE
+	@mkdir -p $(BUILD)
+	@echo '$(ARM_DEFS)' | cmp -s - $@ || echo '$(ARM_DEFS)' > $@
+
 # Our code: warnings on, and they are errors.
-$(BUILD)/sketch/%.cpp.o: $(SKETCH)/%.cpp
+$(BUILD)/sketch/%.cpp.o: $(SKETCH)/%.cpp $(BUILD)/arm_defs
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) $(SKETCH_WARN) $(DEFS) $(INCLUDES) -I$(SKETCH) $< -o $@
-$(BUILD)/sketch/$(SKETCH).ino.o: $(SKETCH)/$(SKETCH).ino
+$(BUILD)/sketch/$(SKETCH).ino.o: $(SKETCH)/$(SKETCH).ino $(BUILD)/arm_defs
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) $(SKETCH_WARN) $(DEFS) $(INCLUDES) -I$(SKETCH) -x c++ -include Arduino.h $< -o $@
 

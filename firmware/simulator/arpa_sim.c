@@ -264,6 +264,11 @@ int main(int argc, char **argv) {
 
 	printf("PTY %s\n", pty_name);
 	fflush(stdout);
+	int devnull = open("/dev/null", O_WRONLY); /* libsimavr chats on stdout; the parent reads one line */
+	if (devnull >= 0) {
+		dup2(devnull, 1);
+		close(devnull);
+	}
 	clock_gettime(CLOCK_MONOTONIC, &wall_start);
 
 	int state = cpu_Running;

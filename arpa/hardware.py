@@ -1,0 +1,344 @@
+"""The arm on a serial port: a client for the ARPA firmware's line protocol (firmware/PROTOCOL.md).
+
+``SerialArm(port)`` works the same with a real Arduino Mega (``/dev/ttyACM0``) and with the real firmware
+in the simulator (``arpa.firmware.simulated().port``). It checks every command with
+``arpa.arm_interface.command_pulses`` before anything is sent, sends one command at a time and waits for
+its reply (never a burst that would overflow the firmware's 64-byte receive buffer), always with a
+checksum, and at connect it gives the firmware the arm model's speed limits and pulse limits.
+
+Errors: ArmConnectionError (no device, port closed, firmware restarted), ArmTimeoutError (no reply),
+ArmProtocolError (a garbled or unexpected reply), FirmwareError (the firmware answered ERR), and
+JointLimitError (from command_pulses, or a FirmwareError for ERR 3) for an angle outside the limits.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import serial
+
+from arpa.arm_interface import ArmInterface, JointLimitError, command_pulses, pulses_to_angles
+from arpa.model import ArmModel, load_arm
+
+BAUDRATE = 115200
+MAX_DURATION_S = 60.0  # the firmware's longest requested move
+ERR_LIMIT = 3
+
+
+class ArmError(Exception):
+    """Base class of the serial arm's errors."""
+
+
+class ArmConnectionError(ArmError, ConnectionError):
+    """The port cannot be opened, is closed, or no ARPA firmware answers on it."""
+
+
+class ArmTimeoutError(ArmError, TimeoutError):
+    """The firmware did not reply in time, or a move did not finish in time."""
+
+
+class ArmProtocolError(ArmError):
+    """A reply that does not follow the protocol (bad checksum, wrong keyword, unparsable)."""
+
+
+class FirmwareError(ArmError):
+    """The firmware refused a command: ``ERR <code> <message>``."""
+
+    def __init__(self, code: int, message: str, command: str):
+        super().__init__(f"firmware refused {command!r}: ERR {code} {message}")
+        self.code = code
+        self.firmware_message = message
+
+
+class FirmwareLimitError(FirmwareError, JointLimitError):
+    """ERR 3: the firmware found a pulse outside its limits; nothing moved."""
+
+
+@dataclass(frozen=True)
+class ArmStatus:
+    """One POS reply: pulses (5,) us, moving, remaining_s of the move, watchdog_tripped, frame number."""
+
+    pulses: np.ndarray
+    moving: bool
+    remaining_s: float
+    watchdog_tripped: bool
+    frame: int
+
+
+def checksum(text: str) -> str:
+    """The protocol's checksum: XOR of the bytes as two upper-case hex digits."""
+    value = 0
+    for byte in text.encode("ascii"):
+        value ^= byte
+    return f"{value:02X}"
+
+
+class SerialArm(ArmInterface):
+    """The arm behind a serial port (real Mega or simulator). Angles radians, pulses microseconds.
+
+    port: device path; arm: ArmModel, arm name or None (default arm); timeout: seconds to wait for each
+    reply; boot_timeout: seconds to wait for the firmware after opening (a real Mega resets then and
+    needs 1-2 s); watchdog: seconds of host silence after which the firmware holds the arm (None = off).
+    """
+
+    def __init__(
+        self,
+        port: str,
+        arm: ArmModel | str | None = None,
+        baudrate: int = BAUDRATE,
+        timeout: float = 1.0,
+        boot_timeout: float = 4.0,
+        watchdog: float | None = None,
+    ):
+        self.model = arm if isinstance(arm, ArmModel) else load_arm(arm)
+        self.port = port
+        self.baudrate = baudrate
+        self.timeout = timeout
+        self.boot_timeout = boot_timeout
+        self.watchdog = watchdog
+        self.banner = ""
+        self._ser: serial.Serial | None = None
+        self._rx = b""
+        self.last_move_frame: int | None = None  # firmware frame number where the last move starts
+        self._connect()
+
+    # --- connection -------------------------------------------------------------------------------
+
+    def _connect(self) -> None:
+        try:
+            self._ser = serial.Serial(self.port, self.baudrate, timeout=0.02, write_timeout=self.timeout)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise ArmConnectionError(
+                f"cannot open serial port {self.port!r}: {exc}. Is the Mega plugged in (ls /dev/ttyACM*)? "
+                "For the simulator use arpa.firmware.simulated().port."
+            ) from exc
+        self._rx = b""
+        try:
+            self._wait_for_firmware()
+            self._configure()
+        except BaseException:
+            self._close_port()
+            raise
+
+    def _wait_for_firmware(self) -> None:
+        """Wait for the boot banner, or ping until answered: works whether or not the board reset."""
+        deadline = time.monotonic() + self.boot_timeout
+        next_ping = time.monotonic() + 0.1
+        while True:
+            now = time.monotonic()
+            if now >= deadline:
+                raise ArmConnectionError(
+                    f"no ARPA firmware answered on {self.port!r} within {self.boot_timeout} s: is the "
+                    "firmware flashed (firmware/README.md), is this the Mega's port, is the baud rate "
+                    f"{BAUDRATE}?"
+                )
+            line = self._read_line(min(deadline, next_ping))
+            if line is not None and (line.startswith("READY") or line.startswith("PONG")):
+                if line.startswith("READY"):
+                    self.banner = line
+                break
+            if time.monotonic() >= next_ping:
+                self._write(f"PING*{checksum('PING')}")
+                next_ping = time.monotonic() + 0.3
+        time.sleep(0.05)  # let late answers to earlier pings arrive, then drop them
+        self._drain()
+        pong = self._request("PING", "PONG")
+        self.banner = self.banner or pong
+
+    def _configure(self) -> None:
+        """Give the firmware this arm model's speed limits and pulse limits, so host and firmware agree."""
+        speeds = [int(np.clip(round(s.speed_us_s), 10, 20000)) for s in self.model.servos]
+        self._request("SPEED " + " ".join(map(str, speeds)), "OK SPEED")
+        limits = self.model.pulse_limits_us()
+        for j, (lo, hi) in enumerate(limits):
+            lo_us, hi_us = math.ceil(lo - 1e-6), math.floor(hi + 1e-6)
+            try:
+                self._request(f"LIMIT {j + 1} {lo_us} {hi_us}", "OK LIMIT")
+            except FirmwareError as exc:
+                raise ArmConnectionError(
+                    f"the firmware does not accept {self.model.joint_names[j]}'s pulse limits "
+                    f"{lo_us}..{hi_us} us ({exc.firmware_message}). The firmware's hard limits come from "
+                    "firmware/arpa_arm/config.h: run `python -m arpa.firmware config "
+                    f"{self.model.name}` and reflash."
+                ) from exc
+        wd = 0 if self.watchdog is None else int(round(self.watchdog * 1000))
+        self._request(f"WATCHDOG {wd}", "OK WATCHDOG")
+
+    def reconnect(self) -> None:
+        """Close and reopen the port, wait for the firmware and configure it again."""
+        self._close_port()
+        self._connect()
+
+    def _close_port(self) -> None:
+        if self._ser is not None:
+            try:
+                self._ser.close()
+            except (serial.SerialException, OSError):
+                pass
+            self._ser = None
+
+    def close(self) -> None:
+        """Close the port (the firmware keeps holding the last position). Safe to call twice."""
+        self._close_port()
+
+    # --- line I/O ---------------------------------------------------------------------------------
+
+    def _port(self) -> serial.Serial:
+        if self._ser is None:
+            raise ArmConnectionError(f"the connection to {self.port!r} is closed; make a new SerialArm")
+        return self._ser
+
+    def _write(self, line: str) -> None:
+        try:
+            self._port().write((line + "\n").encode("ascii"))
+        except (serial.SerialException, OSError) as exc:
+            self._close_port()
+            raise ArmConnectionError(f"writing to {self.port!r} failed: {exc} (unplugged?)") from exc
+
+    def _read_line(self, deadline: float) -> str | None:
+        """The next complete line (without line end), or None at the deadline (monotonic seconds)."""
+        ser = self._port()
+        while b"\n" not in self._rx:
+            if time.monotonic() >= deadline:
+                return None
+            try:
+                self._rx += ser.read(max(1, ser.in_waiting))
+            except (serial.SerialException, OSError) as exc:
+                self._close_port()
+                raise ArmConnectionError(f"reading from {self.port!r} failed: {exc} (unplugged?)") from exc
+        line, self._rx = self._rx.split(b"\n", 1)
+        return line.decode("ascii", errors="replace").strip()
+
+    def _drain(self) -> None:
+        self._port().reset_input_buffer()
+        self._rx = b""
+
+    def _request(self, command: str, expect: str) -> str:
+        """Send one command with its checksum and return its reply (checksum removed).
+
+        expect: how the reply must start (e.g. "OK POS"); ERR replies raise FirmwareError.
+        """
+        self._write(f"{command}*{checksum(command)}")
+        deadline = time.monotonic() + self.timeout
+        while True:
+            line = self._read_line(deadline)
+            if line is None:
+                self._drain()  # a late reply must not be taken for the next command's
+                raise ArmTimeoutError(f"no reply to {command!r} from {self.port!r} within {self.timeout} s")
+            if not line:
+                continue
+            if line.startswith("READY"):
+                raise ArmConnectionError(
+                    "the firmware restarted (power dip? servos drawing from the Mega's 5 V?): the arm went "
+                    "to its home pose and lost its settings; call reconnect()"
+                )
+            body, star, sum_text = line.rpartition("*")
+            if not star or sum_text.upper() != checksum(body):
+                if line.startswith("ERR") and not star:
+                    body = line  # the firmware could not tell our line had a checksum (it was garbled)
+                else:
+                    raise ArmProtocolError(f"reply {line!r} to {command!r} has a missing or wrong checksum")
+            if body.startswith("ERR"):
+                parts = body.split(maxsplit=2)
+                code = int(parts[1]) if len(parts) > 1 and parts[1].isdigit() else -1
+                cls = FirmwareLimitError if code == ERR_LIMIT else FirmwareError
+                raise cls(code, parts[2] if len(parts) > 2 else "", command)
+            if not body.startswith(expect):
+                raise ArmProtocolError(f"expected a reply starting {expect!r} to {command!r}, got {body!r}")
+            return body
+
+    # --- commands ---------------------------------------------------------------------------------
+
+    def ping(self) -> str:
+        """Round trip to the firmware; returns its PONG line (name, firmware version, joints)."""
+        return self._request("PING", "PONG")
+
+    def move_pulses(self, pulses_us, duration: float | None = None) -> float:
+        """Start a coordinated move to pulse widths (5,) us; returns the planned duration in seconds.
+
+        For calibration: the pulses must lie inside the model's pulse limits (else JointLimitError).
+        """
+        pulses = np.asarray(pulses_us)
+        if pulses.shape != (5,) or not np.all(np.isfinite(pulses)) or np.any(pulses != np.round(pulses)):
+            raise ValueError(f"pulses must be 5 whole numbers of microseconds, got {pulses_us!r}")
+        limits = self.model.pulse_limits_us()
+        bad = np.flatnonzero((pulses < np.ceil(limits[:, 0] - 1e-6)) | (pulses > np.floor(limits[:, 1] + 1e-6)))
+        if bad.size:
+            raise JointLimitError(
+                "refused, outside pulse limits: "
+                + "; ".join(f"{self.model.joint_names[i]} {pulses[i]:.0f} us "
+                            f"(limits {limits[i, 0]:.0f}..{limits[i, 1]:.0f})" for i in bad)
+                + ". Nothing moved."
+            )
+        ms = 0
+        if duration is not None:
+            if not (0 <= duration <= MAX_DURATION_S):
+                raise ValueError(f"duration must be 0..{MAX_DURATION_S} s, got {duration}")
+            ms = int(math.ceil(duration * 1000))
+        reply = self._request("MOVE " + " ".join(str(int(p)) for p in pulses) + (f" {ms}" if ms else ""),
+                              "OK MOVE")
+        fields = dict(f.split("=", 1) for f in reply.split()[2:])
+        self.last_move_frame = int(fields["F"])
+        return int(fields["T"]) / 1000.0
+
+    def move_to(self, q, duration: float | None = None) -> float:
+        """Start a coordinated, speed-limited move to q (5,) radians; returns the planned duration s."""
+        return self.move_pulses(command_pulses(self.model, q), duration)
+
+    def status(self) -> ArmStatus:
+        """Pulses the firmware is sending now, whether it is moving, and its watchdog state."""
+        reply = self._request("POS", "OK POS")
+        parts = reply.split()
+        try:
+            pulses = np.array([int(v) for v in parts[2:7]])
+            fields = dict(f.split("=", 1) for f in parts[7:])
+            return ArmStatus(pulses, fields["MOVING"] == "1", int(fields["LEFT"]) / 1000.0,
+                             fields["WDT"] == "1", int(fields["F"]))
+        except (ValueError, KeyError, IndexError) as exc:
+            raise ArmProtocolError(f"cannot parse POS reply {reply!r}") from exc
+
+    def pulses(self) -> np.ndarray:
+        """Current pulse widths (5,) us."""
+        return self.status().pulses
+
+    def positions(self) -> np.ndarray:
+        """Current joint angles (5,) radians, from the pulses being sent and the servo calibration."""
+        return pulses_to_angles(self.model, self.status().pulses)
+
+    def is_moving(self) -> bool:
+        return self.status().moving
+
+    def wait_until_still(self, timeout: float = 10.0) -> None:
+        """Poll until the move ends; ArmTimeoutError (a TimeoutError) after timeout wall seconds."""
+        deadline = time.monotonic() + timeout
+        while self.status().moving:
+            if time.monotonic() > deadline:
+                raise ArmTimeoutError(f"the arm was still moving after {timeout} s")
+            time.sleep(0.02)
+
+    def stop(self) -> None:
+        """Hold where the arm is now."""
+        self._request("STOP", "OK STOP")
+
+    def set_watchdog(self, seconds: float | None) -> None:
+        """Hold the arm if the host sends nothing for `seconds` (50 ms..60 s); None turns it off."""
+        ms = 0 if seconds is None else int(round(seconds * 1000))
+        if ms and not 50 <= ms <= 60000:
+            raise ValueError(f"watchdog must be 0.05..60 s or None, got {seconds}")
+        self._request(f"WATCHDOG {ms}", "OK WATCHDOG")
+        self.watchdog = seconds
+
+    def limits_us(self) -> np.ndarray:
+        """The firmware's active pulse limits (5, 2) us."""
+        values = [int(v) for v in self._request("LIMITS", "OK LIMITS").split()[2:]]
+        return np.array(values).reshape(5, 2)
+
+    def speeds_us_s(self) -> np.ndarray:
+        """The firmware's speed limits (5,) us per second."""
+        return np.array([int(v) for v in self._request("SPEED", "OK SPEED").split()[2:]])
+
+    def now(self) -> float:
+        return time.monotonic()
