@@ -1,0 +1,208 @@
+"""Camera-to-table calibration: homography, the 2018 three-point method, height correction, files, bad input."""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from arpa.calibration import (CalibrationError, TableCalibration, camera_matrix, fit_homography, fit_three_point,
+                              look_at_pose, map_coordinate_2018, project)
+from arpa.vision import detect_markers
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+K = camera_matrix(640, 480, 60.0)
+RIG = np.array([[0.0, 0.0], [0.19, 0.0], [0.0, 0.26], [0.19, 0.26]])
+GX, GY = np.meshgrid(np.linspace(0, 0.19, 11), np.linspace(0, 0.26, 14))
+GRID = np.c_[GX.ravel(), GY.ravel()]
+
+
+def view(tilt, yaw=3.0, distance=0.6):
+    return look_at_pose((0.095, 0.13, 0.0), distance, tilt, yaw)
+
+
+def px_of(T, xy, z=0.0):
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    return project(K, T, np.c_[xy, np.full(len(xy), z)])
+
+
+def rms_mm(cal, T, xy=GRID, z=0.0, height=0.0):
+    err = cal.to_table(px_of(T, xy, z), height=height) - xy
+    return float(1000 * np.sqrt(np.mean(np.sum(err**2, axis=1))))
+
+
+@pytest.mark.parametrize("tilt", [0, 15, 30, 45])
+def test_homography_is_exact_at_any_tilt_and_sub_mm_with_noise(tilt):
+    T = view(tilt, yaw=20)
+    cal = fit_homography(px_of(T, RIG), RIG)
+    assert rms_mm(cal, T) < 1e-3
+    rng = np.random.default_rng(tilt)
+    noisy = fit_homography(px_of(T, RIG) + rng.normal(0, 0.2, (4, 2)), RIG)
+    assert rms_mm(noisy, T) < 1.0
+    back = cal.to_pixels(cal.to_table(px_of(T, GRID)))
+    assert np.allclose(back, px_of(T, GRID), atol=1e-6)
+
+
+def test_ransac_drops_a_misplaced_point():
+    T = view(25)
+    pts = np.array([[0, 0], [0.19, 0], [0, 0.26], [0.19, 0.26], [0.095, 0], [0.095, 0.26], [0, 0.13], [0.19, 0.13]])
+    px = px_of(T, pts) + np.random.default_rng(1).normal(0, 0.2, (8, 2))
+    px[5] += (25.0, -10.0)  # the marker was not on that point
+    cal = fit_homography(px, pts)
+    assert cal.inliers.tolist() == [True] * 5 + [False] + [True] * 2
+    assert cal.reprojection_error_mm < 0.5 and cal.reprojection_error_px < 0.5
+    assert rms_mm(cal, T) < 1.0
+    assert cal.residuals_mm()[5] > 10
+
+
+def test_height_correction_removes_parallax():
+    T = view(30, yaw=10)
+    cal = fit_homography(px_of(T, RIG), RIG, K=K)
+    for h in (0.01, 0.03, 0.15):
+        seen = px_of(T, GRID, z=h)
+        uncorrected = 1000 * np.linalg.norm(cal.to_table(seen) - GRID, axis=1)
+        assert uncorrected.mean() > 100 * h  # parallax: millimetres per centimetre of height
+        assert rms_mm(cal, T, z=h, height=h) < 1e-4
+        assert np.allclose(cal.to_pixels(GRID, height=h), seen, atol=1e-6)
+    # the table's pose and the camera position come out of H and K
+    assert np.allclose(cal.plane_pose(), np.linalg.inv(T), atol=1e-6)
+    assert np.allclose(cal.camera_position(), T[:3, 3], atol=1e-6)
+
+
+def test_height_needs_K_and_a_homography():
+    T = view(0)
+    cal = fit_homography(px_of(T, RIG), RIG)
+    with pytest.raises(CalibrationError, match="camera matrix K"):
+        cal.to_table([[320, 240]], height=0.02)
+    with pytest.raises(CalibrationError, match="needs the camera matrix"):
+        cal.plane_pose()
+    three = fit_three_point(*px_of(T, RIG[:3]))
+    with pytest.raises(CalibrationError):
+        three.to_table([[320, 240]], height=0.02)
+    with pytest.raises(CalibrationError, match="finite"):
+        fit_homography(px_of(T, RIG), RIG, K=K).to_table([[320, 240]], height=float("nan"))
+
+
+def test_three_point_reproduces_2018_numbers_on_a_straight_down_camera():
+    T = look_at_pose((0.095, 0.13, 0.0), 0.6, tilt_deg=0.0, yaw_deg=0.0)
+    rng = np.random.default_rng(5)
+    # 2018: 50-frame integer (Python 2) means of the marker centre at origin, x-max, y-max
+    means = [np.floor(np.mean(px_of(T, p) + rng.normal(0, 0.3, (50, 2)), axis=0)) for p in RIG[:3]]
+    (x1, y1), (x2, _), (_, y3) = means
+    cal = fit_three_point(*means)
+    targets = px_of(T, GRID) + rng.normal(0, 0.3, (len(GRID), 2))
+    ours = cal.to_table(targets)
+    theirs = np.array([[map_coordinate_2018(u, x1, x2, 0, 0.19), map_coordinate_2018(v, y1, y3, 0, 0.26)]
+                       for u, v in targets])
+    assert np.allclose(ours, theirs, atol=1e-12)
+    # looking straight down with the rig square to the image, the method is good to a few mm (integer means)
+    assert rms_mm(cal, T) < 3.0
+
+
+def test_three_point_formula_bug_is_fixed():
+    # a rig whose x runs from 0.05 to 0.24 m: 2018's real_min + scaled * real_max overshoots by real_min
+    T = view(0, yaw=0)
+    ref = np.array([[0.05, 0.0], [0.24, 0.0], [0.05, 0.26]])
+    o, xm, ym = px_of(T, ref)
+    cal = fit_three_point(o, xm, ym, x_min_m=0.05, x_max_m=0.24)
+    u = px_of(T, [[0.24, 0.1]])[0, 0]
+    assert cal.to_table(px_of(T, [[0.24, 0.1]]))[0] == pytest.approx([0.24, 0.1], abs=1e-9)
+    assert map_coordinate_2018(u, o[0], xm[0], 0.05, 0.24) == pytest.approx(0.29, abs=1e-9)
+
+
+def test_three_point_fails_under_tilt_and_yaw_where_the_homography_does_not():
+    errors = {}
+    for tilt in (0, 30):
+        T = view(tilt, yaw=3.0)
+        px = px_of(T, RIG)
+        errors[tilt] = (rms_mm(fit_three_point(*px[:3]), T), rms_mm(fit_homography(px, RIG), T))
+    assert errors[0][0] > 5 and errors[30][0] > 10  # 3 deg of yaw is already several mm; tilt makes it cm
+    assert errors[0][1] < 1e-3 and errors[30][1] < 1e-3
+
+
+def test_three_point_handles_a_camera_turned_90_degrees():
+    # The twin's default camera: table x points up the image, table y to the left.
+    T = look_at_pose((0.095, 0.13, 0.0), 0.6, tilt_deg=0.0, yaw_deg=90.0)
+    cal = fit_three_point(*px_of(T, RIG[:3]))
+    assert rms_mm(cal, T) < 1e-3
+
+
+@pytest.mark.parametrize("pixels, table, words", [
+    (RIG[:3] * 1000, RIG[:3], "at least 4"),
+    ([[0, 0], [1, 1], [2, 2], [3, 3]], [[0, 0], [1, 1], [2, 2], [3, 3]], "collinear"),
+    ([[0, 0], [100, 0], [200, 0], [0, 100]], RIG, "collinear"),
+    ([[0, 0], [100, 0], [0, 100], [0, 100]], RIG, "collinear or repeated"),
+    ([[0, 0], [100, 0], [0, np.nan], [100, 100]], RIG, "NaN"),
+    ([[0, 0], [100, 0], [0, 100], [100, 100], [50, 50]], RIG, "differ in length"),
+    ([[0, 0, 1], [100, 0, 1], [0, 100, 1], [100, 100, 1]], RIG, "shape"),
+    ([["a", 0], [1, 0], [0, 1], [1, 1]], RIG, "numbers"),
+])
+def test_bad_calibration_points_raise_clear_errors(pixels, table, words):
+    with pytest.raises(CalibrationError, match=words):
+        fit_homography(pixels, table)
+
+
+def test_three_point_bad_input():
+    with pytest.raises(CalibrationError, match="different image axes"):
+        fit_three_point((100, 100), (100.5, 100), (100, 300))  # marker not moved for x-max
+    with pytest.raises(CalibrationError, match="NaN"):
+        fit_three_point((np.nan, 100), (300, 100), (100, 300))
+    with pytest.raises(CalibrationError):
+        TableCalibration.load(DATA / "no_such_file.json")
+
+
+def test_save_and_load(tmp_path):
+    T = view(20)
+    cal = fit_homography(px_of(T, GRID[::7]), GRID[::7], K=K)
+    path = cal.save(tmp_path / "sub" / "table.json")
+    assert path.stat().st_size < 20000
+    back = TableCalibration.load(path)
+    assert np.allclose(back.H, cal.H) and np.allclose(back.K, K) and back.method == "homography"
+    assert np.allclose(back.to_table([[300, 200]], height=0.02), cal.to_table([[300, 200]], height=0.02))
+    (tmp_path / "bad.json").write_text(json.dumps({"format": "something else"}))
+    with pytest.raises(CalibrationError, match="not an ARPA table calibration"):
+        TableCalibration.load(tmp_path / "bad.json")
+    (tmp_path / "broken.json").write_text("{")
+    with pytest.raises(CalibrationError, match="not valid JSON"):
+        TableCalibration.load(tmp_path / "broken.json")
+
+
+def test_camera_helpers_agree_with_the_twin():
+    from arpa.sim import CameraConfig, Twin
+
+    config = CameraConfig.looking_at((0.15, 0.02), 0.65, tilt_deg=25, yaw_deg=15)
+    with Twin(camera=config) as twin:
+        assert np.allclose(twin.camera.K, camera_matrix(640, 480, 60.0))
+        pts = np.array([[0.1, 0.05, 0.0], [0.25, -0.1, 0.03]])
+        assert np.allclose(project(twin.camera.K, twin.camera.T_base_camera, pts), twin.camera.project(pts))
+    with pytest.raises(CalibrationError):
+        camera_matrix(640, 480, 0.5)
+
+
+# --- the shipped calibration images -----------------------------------------------------------------------
+
+
+def shipped_grids():
+    truth = json.loads((DATA / "ground_truth.json").read_text())
+    return [r for r in truth["images"] if r["set"] == "calibration"]
+
+
+@pytest.mark.parametrize("rec", shipped_grids(), ids=lambda r: r["file"])
+def test_homography_on_shipped_images_is_within_1_mm(rec):
+    """Detect the grid of markers, fit on the 4 outer corners, check every grid point (tilt up to 35 deg)."""
+    found = np.array([m.center for m in detect_markers(cv2.imread(str(DATA / rec["file"])))])
+    truth_px = np.array([m["pixel"] for m in rec["markers"]])
+    xy = np.array([m["xy"] for m in rec["markers"]])
+    assert len(found) == len(truth_px)
+    nearest = [int(np.argmin(np.linalg.norm(found - t, axis=1))) for t in truth_px]  # pair up by position
+    px = found[nearest]
+    corners = [int(np.argmin(np.linalg.norm(xy - c, axis=1))) for c in [(0.05, -0.15), (0.3, -0.15), (0.05, 0.15), (0.3, 0.15)]]
+    cal = fit_homography(px[corners], xy[corners], K=np.array(rec["K"]))
+    err = 1000 * np.linalg.norm(cal.to_table(px) - xy, axis=1)
+    assert np.sqrt(np.mean(err**2)) <= 1.0 and err.max() < 2.0
+    everything = fit_homography(px, xy)
+    assert everything.inliers.all() and everything.reprojection_error_mm <= 1.0
+    # the camera the calibration implies is where the twin put it
+    T = np.array(rec["T_base_camera"])
+    assert np.linalg.norm(cal.camera_position() - T[:3, 3]) < 0.01

@@ -1,0 +1,127 @@
+"""Frame sources: replay from files, the twin's camera, and the webcam's freshest-frame logic (faked device)."""
+
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+import arpa.camera as camera
+from arpa.camera import CameraError, ReplayCamera, TwinCamera, Webcam
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+
+
+def test_replay_reads_a_folder_in_order_then_stops(tmp_path):
+    for i in range(3):
+        cv2.imwrite(str(tmp_path / f"f{i}.png"), np.full((4, 5, 3), 10 * i, np.uint8))
+    (tmp_path / "notes.txt").write_text("not an image")
+    with ReplayCamera(tmp_path) as cam:
+        assert [cam.read()[0, 0, 0] for _ in range(3)] == [0, 10, 20]
+        with pytest.raises(CameraError, match="end of the 3 replay images"):
+            cam.read()
+    looped = ReplayCamera([tmp_path / "f1.png", tmp_path / "f0.png"], loop=True)
+    assert [looped.read()[0, 0, 0] for _ in range(3)] == [10, 0, 10]
+    looped.close()
+    with pytest.raises(CameraError, match="closed"):
+        looped.read()
+
+
+def test_replay_bad_input(tmp_path):
+    with pytest.raises(CameraError, match="no images"):
+        ReplayCamera(tmp_path)
+    with pytest.raises(CameraError, match="not found"):
+        ReplayCamera([tmp_path / "missing.png"])
+    (tmp_path / "fake.png").write_text("not a png")
+    with pytest.raises(CameraError, match="not a readable image"):
+        ReplayCamera(tmp_path).read()
+
+
+def test_replay_of_the_shipped_images():
+    cam = ReplayCamera(DATA)
+    assert len(cam.paths) >= 40
+    frame = cam.read()
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
+
+
+def test_twin_camera_renders_the_twin():
+    from arpa.sim import CameraConfig, Twin
+
+    with Twin(camera=CameraConfig.looking_at((0.15, 0.0), 0.6, tilt_deg=20)) as twin:
+        cam = TwinCamera(twin)
+        assert np.array_equal(cam.K, twin.camera.K)
+        clean = cam.read()
+        assert clean.shape == (480, 640, 3) and clean.dtype == np.uint8
+        marker = twin.add_marker((0.2, 0.1))
+        with_marker = cam.read()
+        assert np.count_nonzero(np.any(with_marker != clean, axis=2)) > 50
+        noisy = TwinCamera(twin, noise=5.0, seed=1).read()
+        assert 3.0 < np.std(noisy.astype(float) - with_marker) < 7.0
+        twin.remove_marker(marker)
+        cam.close()
+        with pytest.raises(CameraError):
+            cam.read()
+    with pytest.raises(ValueError):
+        TwinCamera(twin, noise=-1)
+
+
+class FakeCapture:
+    """A V4L-like device: frames are numbered; up to 4 old ones wait in the queue and grab() only blocks
+    (like the driver) when the queue is empty."""
+
+    opened = True
+
+    def __init__(self, index):
+        self.queue = [0, 1, 2, 3]  # taken before the caller looked (e.g. during a 5 s pause)
+        self.next_frame = 4  # number of the next frame the sensor produces
+        self.grabbed = None
+        self.released = False
+
+    def isOpened(self):
+        return self.opened
+
+    def set(self, prop, value):
+        return True
+
+    def grab(self):
+        if not self.queue:
+            time.sleep(0.02)  # wait for the sensor's next exposure
+            self.queue.append(self.next_frame)
+            self.next_frame += 1
+        self.grabbed = self.queue.pop(0)
+        return True
+
+    def retrieve(self):
+        return True, np.full((6, 8, 3), self.grabbed, np.uint8)
+
+    def release(self):
+        self.released = True
+
+
+def test_webcam_returns_a_fresh_frame_not_a_buffered_one(monkeypatch):
+    monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
+    with Webcam(0) as cam:
+        first = int(cam.read()[0, 0, 0])
+        assert first == 4  # frames 0..3 were stale and skipped
+        assert int(cam.read()[0, 0, 0]) == 5
+        cap = cam._cap
+    assert cap.released
+
+
+def test_webcam_that_does_not_open_gives_a_clear_error(monkeypatch):
+    class Closed(FakeCapture):
+        opened = False
+
+    monkeypatch.setattr(camera.cv2, "VideoCapture", Closed)
+    with pytest.raises(CameraError, match="no camera could be opened at index 3.*TwinCamera"):
+        Webcam(3)
+
+
+def test_webcam_read_after_close(monkeypatch):
+    monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
+    cam = Webcam(0)
+    cam.close()
+    cam.close()  # twice is fine
+    with pytest.raises(CameraError, match="closed"):
+        cam.read()
