@@ -33,7 +33,9 @@ LDFLAGS := -w -Os -g -flto -fuse-linker-plugin -Wl,--gc-sections -mmcu=$(MCU)
 CORE_C := $(wildcard $(CORE_DIR)/*.c)
 CORE_CPP := $(wildcard $(CORE_DIR)/*.cpp)
 CORE_S := $(wildcard $(CORE_DIR)/*.S)
-CORE_OBJS := $(patsubst $(CORE_DIR)/%,$(BUILD)/core/%.o,$(CORE_C) $(CORE_CPP) $(CORE_S))
+# The Arduino core does not depend on ARM_DEFS: one copy in build/ serves every arm's build.
+CORE_BUILD := build
+CORE_OBJS := $(patsubst $(CORE_DIR)/%,$(CORE_BUILD)/core/%.o,$(CORE_C) $(CORE_CPP) $(CORE_S))
 SKETCH_CPP := $(wildcard $(SKETCH)/*.cpp)
 SKETCH_OBJS := $(patsubst $(SKETCH)/%,$(BUILD)/sketch/%.o,$(SKETCH_CPP)) $(BUILD)/sketch/$(SKETCH).ino.o
 
@@ -46,16 +48,16 @@ all: firmware simulator
 firmware: $(HEX)
 simulator: $(SIM)
 
-$(BUILD)/core/%.c.o: $(CORE_DIR)/%.c
+$(CORE_BUILD)/core/%.c.o: $(CORE_DIR)/%.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -w $(DEFS) $(INCLUDES) $< -o $@
-$(BUILD)/core/%.cpp.o: $(CORE_DIR)/%.cpp
+$(CORE_BUILD)/core/%.cpp.o: $(CORE_DIR)/%.cpp
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) -w $(DEFS) $(INCLUDES) $< -o $@
-$(BUILD)/core/%.S.o: $(CORE_DIR)/%.S
+$(CORE_BUILD)/core/%.S.o: $(CORE_DIR)/%.S
 	@mkdir -p $(dir $@)
 	$(CC) -c -g -x assembler-with-cpp -flto -MMD $(DEFS) $(INCLUDES) $< -o $@
-$(BUILD)/core.a: $(CORE_OBJS)
+$(CORE_BUILD)/core.a: $(CORE_OBJS)
 	rm -f $@
 	$(AR) rcs $@ $^
 
@@ -72,8 +74,8 @@ $(BUILD)/sketch/$(SKETCH).ino.o: $(SKETCH)/$(SKETCH).ino $(BUILD)/arm_defs
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS) $(SKETCH_WARN) $(DEFS) $(INCLUDES) -I$(SKETCH) -x c++ -include Arduino.h $< -o $@
 
-$(ELF): $(SKETCH_OBJS) $(BUILD)/core.a
-	$(CC) $(LDFLAGS) -o $@ $(SKETCH_OBJS) $(BUILD)/core.a -L$(BUILD) -lm
+$(ELF): $(SKETCH_OBJS) $(CORE_BUILD)/core.a
+	$(CC) $(LDFLAGS) -o $@ $(SKETCH_OBJS) $(CORE_BUILD)/core.a -lm
 	$(SIZE) $@
 $(HEX): $(ELF)
 	$(OBJCOPY) -O ihex -R .eeprom $< $@
@@ -89,4 +91,4 @@ upload: $(HEX)
 clean:
 	rm -rf $(BUILD)
 
--include $(wildcard $(BUILD)/*/*.d)
+-include $(wildcard $(BUILD)/sketch/*.d $(CORE_BUILD)/core/*.d)
