@@ -34,6 +34,7 @@ with warnings.catch_warnings():  # pyzmq, imported by meshcat, warns about its o
 
 from arpa.kinematics import joint_frames, tip_position
 from arpa.model import ArmModel, load_arm
+from arpa.sim import TABLE_CENTER, TABLE_RGB, TABLE_SIZE, TABLE_THICKNESS
 from arpa.urdf import urdf_path
 
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
@@ -164,7 +165,8 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 class ArmView:
     """The arm in meshcat. ``set_q(q)`` poses it; ``html()`` / ``display()`` give the static scene."""
 
-    def __init__(self, arm: ArmModel | str | None = None, live: bool = False, table=True, camera_position=None):
+    def __init__(self, arm: ArmModel | str | None = None, live: bool = False, table: bool = True,
+                 table_z: float = 0.0, camera_position=None):
         self.arm = arm if isinstance(arm, ArmModel) else load_arm(arm)
         self.live = live
         if live:
@@ -185,12 +187,10 @@ class ArmView:
             else:
                 node.set_object(g.Cylinder(v.size[1], v.size[0]), mat)
                 node.set_transform(v.origin @ _Y_TO_Z)
-        if table:
-            (sx, sy), (cx, cy) = (0.6, 0.6), (0.15, 0.0)
-            if table is not True:
-                (sx, sy), (cx, cy) = table
-            root["table"].set_object(g.Box([sx, sy, 0.02]), g.MeshLambertMaterial(color=0xC7C4BD))
-            root["table"].set_transform(_translation([cx, cy, -0.0101]))
+        if table:  # the twin's table: same size and place
+            (sx, sy), (cx, cy) = TABLE_SIZE, TABLE_CENTER
+            root["table"].set_object(g.Box([sx, sy, TABLE_THICKNESS]), g.MeshLambertMaterial(color=_hex(TABLE_RGB)))
+            root["table"].set_transform(_translation([cx, cy, table_z - TABLE_THICKNESS / 2 - 1e-4]))
         self.vis["/Grid"].set_property("visible", False)  # the table is the ground
         self.set_view(camera_position or DEFAULT_CAMERA_POSITION)
         self.q = np.array(self.arm.home, dtype=float)
@@ -287,13 +287,16 @@ class ArmView:
         return self.vis.static_html() if self.live else self.window.html(title)
 
     def display(self, height: int = 420):
-        """The static scene for a notebook output (an iframe with the page inside)."""
+        """For a notebook output: the live viewer (live view) or the scene as it is now (static view)."""
         from IPython.display import HTML
 
-        doc = html_lib.escape(self.html(), quote=True)
-        with warnings.catch_warnings():  # IPython suggests IFrame, which cannot carry an inline page
-            warnings.simplefilter("ignore", UserWarning)
-            return HTML(f'<iframe srcdoc="{doc}" style="width: 100%; height: {height}px; border: none"></iframe>')
+        return HTML(f"<div>{self._iframe(f'{height}px', '100%')}</div>")
+
+    def _iframe(self, height: str, width: str) -> str:
+        style = f"width: {width}; height: {height}; border: none"
+        if self.live:
+            return f'<iframe src="{self.url()}" style="{style}"></iframe>'
+        return f'<iframe srcdoc="{html_lib.escape(self.html(), quote=True)}" style="{style}"></iframe>'
 
     def url(self) -> str:
         if not self.live:
@@ -318,6 +321,21 @@ class ArmView:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def side_by_side(view: ArmView, image_bgr, height: int = 360):
+    """Notebook output: the meshcat view next to a camera image (e.g. ``twin.camera.render()``)."""
+    import cv2
+    from IPython.display import HTML
+
+    ok, png = cv2.imencode(".png", np.asarray(image_bgr))
+    if not ok:
+        raise ValueError("could not encode the image as PNG")
+    img = base64.b64encode(png.tobytes()).decode()
+    return HTML(
+        f'<div style="display: flex; gap: 8px; align-items: flex-start">{view._iframe(f"{height}px", "55%")}'
+        f'<img src="data:image/png;base64,{img}" style="height: {height}px; width: auto"></div>'
+    )
 
 
 def replay_html(arm: ArmModel | str | None, times, qs, markers=(), path=None, target=None, camera=None,

@@ -88,9 +88,10 @@ def test_render_time_is_reasonable():
         assert (time.perf_counter() - t) / 3 < 0.3  # about 50 ms here; generous for a busy CI machine
 
 
-@pytest.mark.parametrize("xy", [(0.5, 0.0), (0.15, 0.31), (-0.2, 0.0), (0.449, 0.0), (float("nan"), 0.0), ("a", 0)])
+@pytest.mark.parametrize("xy", [(0.6, 0.0), (0.15, 0.41), (-0.3, 0.0), (0.549, 0.0), (float("nan"), 0.0), ("a", 0)])
 def test_marker_off_the_table_is_refused(xy):
     with Twin() as twin:
+        assert twin.table_size == (0.8, 0.8) and twin.table_center == (0.15, 0.0)
         with pytest.raises(ValueError):
             twin.add_marker(xy)
         assert twin.markers == {}
@@ -103,7 +104,7 @@ def test_move_and_remove_markers():
         twin.move_marker(a, (0.1, -0.1))
         assert twin.markers == {a: (0.1, -0.1), b: (0.25, 0.1)}
         with pytest.raises(ValueError, match="off the table"):
-            twin.move_marker(a, (0.9, 0.0))
+            twin.move_marker(a, (1.0, 0.0))
         assert twin.markers[a] == (0.1, -0.1)
         twin.remove_marker(a)
         with pytest.raises(KeyError):
@@ -113,8 +114,10 @@ def test_move_and_remove_markers():
         assert list(twin.markers) == [b]
 
 
-def test_table_height_is_configurable():
-    with Twin(table_z=-0.02) as twin:
+def test_table_size_and_height_are_configurable():
+    with Twin(table_z=-0.02, table_size=(0.3, 0.2), table_center=(0.2, 0.0)) as twin:
+        with pytest.raises(ValueError, match="off the table"):
+            twin.add_marker((0.2, 0.1))
         m = twin.add_marker((0.2, 0.0))
         assert twin.marker_position(m)[2] == pytest.approx(-0.02 + 0.0005)
         ys, xs = np.nonzero(red_mask(twin.camera.render()))

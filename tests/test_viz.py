@@ -12,7 +12,7 @@ from arpa.kinematics import tip_position
 from arpa.model import load_arm
 from arpa.sim import Twin
 from arpa.urdf import urdf_path
-from arpa.viz import ArmView, link_poses, reachable_points, replay_html, urdf_visuals
+from arpa.viz import ArmView, link_poses, reachable_points, replay_html, side_by_side, urdf_visuals
 
 ARM = load_arm()
 Q = np.radians([-20, 30, 40, 30, 20])
@@ -123,7 +123,9 @@ def test_bad_pose_is_refused():
 
 def test_notebook_embedding():
     out = ArmView(ARM).display(height=300)
-    assert out.data.startswith("<iframe srcdoc=") and "height: 300px" in out.data
+    assert "<iframe srcdoc=" in out.data and "height: 300px" in out.data and "MeshCat.Viewer" in out.data
+    both = side_by_side(ArmView(ARM), np.zeros((48, 64, 3), np.uint8))
+    assert "<iframe srcdoc=" in both.data and "data:image/png;base64," in both.data
 
 
 def test_live_server_starts_serves_and_stops(capsys):
@@ -134,6 +136,7 @@ def test_live_server_starts_serves_and_stops(capsys):
         assert view.url().startswith("http://")
         view.set_q(Q)
         assert "MeshCat.Viewer" in view.html()
+        assert view.url() in view.display().data
     finally:
         view.close()
     assert proc.poll() is not None
