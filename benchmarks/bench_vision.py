@@ -1,0 +1,108 @@
+"""Red-marker detection: time per 640x480 frame on one thread, this detector against the 2018 pipeline,
+and accuracy of both on the shipped images (data/vision).
+
+    .venv/bin/python benchmarks/bench_vision.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from arpa.vision import detect_2018, detect_markers, synthetic_frame
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def ms_per_frame(detect, frames, repeats=5, min_time=0.3) -> float:
+    """Best-of-`repeats` mean time per frame in ms (each repeat loops over the frames for >= min_time s)."""
+    best = float("inf")
+    for _ in range(repeats):
+        n, t0 = 0, time.perf_counter()
+        while True:
+            for f in frames:
+                detect(f)
+            n += len(frames)
+            dt = time.perf_counter() - t0
+            if dt >= min_time:
+                break
+        best = min(best, dt / n)
+    return best * 1e3
+
+
+def accuracy(truth):
+    """Per set: (markers, median centroid error px, missed, false) for ours; (images, median error, wrong) for 2018."""
+    rows = {}
+    for rec in truth["images"]:
+        img = cv2.imread(str(DATA / rec["file"]))
+        t = np.array([m["pixel"] for m in rec["markers"]]).reshape(-1, 2)
+        r = rows.setdefault(rec["set"], dict(n=0, err=[], missed=0, false=0, images=0, err18=[], wrong18=0))
+        r["n"] += len(t)
+        r["images"] += 1
+        used = set()
+        for m in detect_markers(img):
+            d = np.linalg.norm(t - m.center, axis=1) if len(t) else np.array([np.inf])
+            j = int(np.argmin(d))
+            if d[j] <= 3 and j not in used:
+                used.add(j)
+                r["err"].append(d[j])
+            else:
+                r["false"] += 1
+        r["missed"] += len(t) - len(used)
+        c = detect_2018(img)  # one point per image (or None): right if within 3 px of some marker
+        d = np.linalg.norm(t - c, axis=1).min() if (c is not None and len(t)) else np.inf
+        if d <= 3:
+            r["err18"].append(d)
+        elif c is not None or len(t):
+            r["wrong18"] += 1
+    return rows
+
+
+def main():
+    cv2.setNumThreads(1)
+    print(f"date {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {cpu_model()}, nproc {os.cpu_count()}, "
+          f"OpenCV {cv2.__version__}, numpy {np.__version__}, cv2.setNumThreads(1)")
+    truth = json.loads((DATA / "ground_truth.json").read_text())
+    shipped = [cv2.imread(str(DATA / r["file"])) for r in truth["images"] if r["set"] != "calibration"]
+    rng = np.random.default_rng(0)
+    sets = {
+        "synthetic: gradient, noise sigma 6, one 12 px disc": [synthetic_frame([(320.3, 240.7)], radius=12, seed=s)
+                                                              for s in range(8)],
+        f"shipped twin images ({len(shipped)}, calibration grids excluded)": shipped,
+        "harsh: uniform colour noise, no marker": [rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(4)],
+    }
+    print(f"\n{'frames':58s} {'this detector':>20s} {'2018 pipeline':>20s}")
+    for name, frames in sets.items():
+        ours, old = ms_per_frame(detect_markers, frames), ms_per_frame(detect_2018, frames)
+        print(f"{name:58s} {ours:7.3f} ms {1000 / ours:6.0f} fps {old:7.3f} ms {1000 / old:6.0f} fps")
+
+    print(f"\naccuracy on data/vision (match radius 3 px)\n{'set':12s} {'markers':>7s} | {'this: median px':>15s} "
+          f"{'missed':>6s} {'false':>5s} | {'2018: median px':>15s} {'wrong/none':>10s} of images")
+    for name, r in accuracy(truth).items():
+        med = f"{np.median(r['err']):.3f}" if r["err"] else "-"
+        med18 = f"{np.median(r['err18']):.3f}" if r["err18"] else "-"
+        print(f"{name:12s} {r['n']:7d} | {med:>15s} {r['missed']:6d} {r['false']:5d} | {med18:>15s} "
+              f"{r['wrong18']:>10d} of {r['images']}")
+    print("\n2018 returns one integer point per image (the largest blob) and cannot report several markers; "
+          "'wrong/none' counts images where that point is on no marker, or None although a marker is there.")
+
+
+if __name__ == "__main__":
+    main()
