@@ -33,7 +33,7 @@ from arpa.urdf import urdf_path
 __all__ = ["Twin", "CameraConfig", "Light", "SimCamera", "MARKER_RED", "TABLE_SIZE", "TABLE_CENTER"]
 
 MARKER_RED = (0.85, 0.05, 0.05)
-TABLE_SIZE = (0.8, 0.8)  # metres, x by y: fills the default camera view
+TABLE_SIZE = (0.6, 0.6)  # metres, x by y
 TABLE_CENTER = (0.15, 0.0)  # in front of the arm: covers 2018's 0.19 x 0.26 m rig and more
 TABLE_THICKNESS = 0.02
 TABLE_RGB = (0.78, 0.77, 0.74)  # light grey, nothing like red
