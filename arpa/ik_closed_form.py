@@ -46,8 +46,9 @@ from arpa.model import ArmModel
 TWO_PI = 2.0 * math.pi
 DOWN = -math.pi / 2
 COMFORT_HAND_RANGE = math.radians(2.0)  # hand-angle interval this wide leaves ~1 deg to the nearest limit
-PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 2.0))
-FINE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 0.25))
+COARSE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 6.0))
+REFINE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.5))
+FINE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 0.25))  # only when the coarse grid finds nothing
 _ANGLE_TOL = 1e-9  # rad: a joint this close to its limit counts as inside (the limits are checked to 1e-12 after)
 
 
@@ -169,7 +170,7 @@ def planar_joints(pa: PlanarArm, R, H, phi4, phi3, elbow):
         _wrap(s * (phi3 - phi2) - off[3], ctr[3]),
         _wrap(s * (phi4 - phi3) - off[4], ctr[4]),
     )
-    return np.stack(parts, axis=-1), valid
+    return np.stack(parts, axis=-1), np.broadcast_to(valid, parts[0].shape)
 
 
 def _limit_excess(pa: PlanarArm, q):
@@ -284,82 +285,107 @@ class Choice:
     worst_q: np.ndarray  # (N, 5) the configuration with that violation (unclipped)
 
 
-def _pick(pa, q1, R, H, sigma, phi4, seeds):
-    """Evaluate the hand intervals at pointer angles phi4 (N, P, 2) and pick per (N, P) the best interval."""
+def _pick(pa, q1, R, H, sigma, pitches, seeds):
+    """Hand intervals at pointer pitches (N, G) for base branches (N, S); the best interval per (N, G).
+
+    Returns per (N, G): width of the chosen hand interval (0 if none), its joints (N, G, 5), hand pitch,
+    and the least limit violation seen with its (unclipped) joints.
+    """
+    phi4 = _pointer_phi(pa, sigma[:, None, :], pitches[..., None])
     mid, width, q, worst = hand_intervals(pa, q1[:, None, :], R[:, None, :], H[:, None, :], phi4)
-    n, p = width.shape[:2]
-    flat_w = width.reshape(n, p, -1)
-    flat_q = q.reshape(n, p, -1, 5)
+    n, g = width.shape[:2]
+    flat_w = width.reshape(n, g, -1)
+    flat_q = q.reshape(n, g, -1, 5)
     if seeds is None:
         score = flat_w
     else:
         d = _wrap(flat_q - seeds[:, None, None, :])
         score = np.where(flat_w > 0, -np.sum(d * d, axis=-1), -np.inf)
     best = np.argmax(score, axis=-1)
-    take = best[..., None]
-    chosen_w = np.take_along_axis(flat_w, take, axis=-1)[..., 0]
-    chosen_q = np.take_along_axis(flat_q, take[..., None], axis=-2)[..., 0, :]
-    # The hand pitch of the chosen interval: mid has shape (n, p, 2, 18); elbow is the last axis of width.
-    k = best // 2  # index over (sigma, interval)
-    sig = np.repeat(sigma[:, None], mid.shape[-1], axis=1).reshape(-1)
-    chosen_mid = np.take_along_axis(mid.reshape(n, p, -1), k[..., None], axis=-1)[..., 0]
-    chosen_hand = _pitch_of(sig[k], chosen_mid)
-    flat_worst = worst.reshape(n, p, -1)
+    chosen_w = np.take_along_axis(flat_w, best[..., None], axis=-1)[..., 0]
+    chosen_q = np.take_along_axis(flat_q, best[..., None, None], axis=-2)[..., 0, :]
+    k = best // 2  # index over (branch, interval); the elbow branch is the last axis
+    n_int = mid.shape[-1]
+    chosen_mid = np.take_along_axis(mid.reshape(n, g, -1), k[..., None], axis=-1)[..., 0]
+    chosen_sigma = np.take_along_axis(sigma, k // n_int, axis=-1)
+    chosen_hand = _pitch_of(chosen_sigma, chosen_mid)
+    flat_worst = worst.reshape(n, g, -1)
     wi = np.argmin(flat_worst, axis=-1)
     worst_val = np.take_along_axis(flat_worst, wi[..., None], axis=-1)[..., 0]
     worst_q = np.take_along_axis(flat_q, wi[..., None, None], axis=-2)[..., 0, :]
     return chosen_w, chosen_q, chosen_hand, worst_val, worst_q
 
 
-def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=64) -> Choice:
+def _usable_branches(pa, q1, R, H, sigma):
+    """Drop the base branch whose yaw is outside the limits when at most one branch is usable per target."""
+    lo, hi = pa.limits[0]
+    excess = np.maximum(lo - q1, 0.0) + np.maximum(q1 - hi, 0.0)
+    if np.any(np.all(excess <= _ANGLE_TOL, axis=1)):
+        return q1, R, H, np.broadcast_to(sigma, q1.shape)
+    k = np.argmin(excess, axis=1)[:, None]
+    take = lambda a: np.take_along_axis(a, k, axis=1)  # noqa: E731
+    return take(q1), take(R), take(H), sigma[k]
+
+
+def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=32) -> Choice:
     """The default closed-form choice for targets (N, 3); pitch None (free) or (N,) radians; seeds (N, 5) or None."""
     targets = np.asarray(targets, dtype=float)
     n = targets.shape[0]
     yaw_default = 0.0 if seeds is None else seeds[:, 0]
     q1, R, H, sigma, inside = planar_target(pa, targets, yaw_default)
+    q1, R, H, sigma = _usable_branches(pa, q1, R, H, sigma)
     fixed = pitch is not None
     first = np.full(n, DOWN) if not fixed else np.asarray(pitch, dtype=float)
-    phi4 = _pointer_phi(pa, sigma, first[:, None])[:, None, :]
-    w, q, hand, worst, worst_q = _pick(pa, q1, R, H, sigma, phi4, seeds)
+    w, q, hand, worst, worst_q = _pick(pa, q1, R, H, sigma, first[:, None], seeds)
     out = Choice(q=q[:, 0], ok=w[:, 0] > 0, pitch=first.copy(), hand_pitch=hand[:, 0], hand_range=w[:, 0],
                  worst=worst[:, 0], worst_q=worst_q[:, 0])
     if not fixed:
         todo = np.flatnonzero(w[:, 0] < COMFORT_HAND_RANGE)
         for start in range(0, todo.size, chunk):
             idx = todo[start:start + chunk]
-            _scan_pitch(pa, out, idx, q1[idx], R[idx], H[idx], sigma, None if seeds is None else seeds[idx])
+            _scan_pitch(pa, out, idx, q1[idx], R[idx], H[idx], sigma[idx], None if seeds is None else seeds[idx])
     out.ok &= inside
     out.q[~out.ok] = np.nan
     return out
 
 
+def _rule(pitches, w):
+    """Index per row of the pitch the rule picks: steepest with a comfortable hand range, else widest range."""
+    steepness = np.abs(_wrap(pitches - DOWN))
+    key = np.where(w >= COMFORT_HAND_RANGE, -steepness, np.where(w > 0, w - 10.0, -np.inf))
+    return np.argmax(key, axis=1)
+
+
 def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
-    """Pointer pitch for targets idx: the steepest grid pitch with a comfortable hand range, else the widest."""
-    for grid in (PITCH_GRID, FINE_PITCH_GRID):
-        phi4 = np.repeat(_pointer_phi(pa, sigma, grid[:, None])[None], idx.size, axis=0)
-        w, q, hand, worst, worst_q = _pick(pa, q1, R, H, sigma, phi4, seeds)
-        steepness = np.abs(_wrap(grid - DOWN))
-        key = np.where(w >= COMFORT_HAND_RANGE, -steepness, np.where(w > 0, w - 10.0, -np.inf))
-        best = np.argmax(key, axis=1)
-        rows = np.arange(idx.size)
-        bw = w[rows, best]
-        better = bw > out.hand_range[idx]
-        sel = idx[better]
-        out.q[sel] = q[rows, best][better]
-        out.pitch[sel] = grid[best][better]
-        out.hand_pitch[sel] = hand[rows, best][better]
-        out.hand_range[sel] = bw[better]
-        out.ok[sel] = True
+    """Pointer pitch for targets idx: 6 deg grid, then 0.5 deg around its pick (0.25 deg grid if it finds nothing)."""
+    rows = np.arange(idx.size)
+    coarse = np.broadcast_to(COARSE_PITCH_GRID, (idx.size, COARSE_PITCH_GRID.size))
+    w = _pick(pa, q1, R, H, sigma, coarse, seeds)[0]
+    best = _rule(coarse, w)
+    found = w[rows, best] > 0
+    passes = [(np.flatnonzero(found), coarse[rows, best][found][:, None] + REFINE_OFFSETS),
+              (np.flatnonzero(~found), np.broadcast_to(FINE_PITCH_GRID, (int((~found).sum()), FINE_PITCH_GRID.size)))]
+    for sub, pitches in passes:
+        if sub.size == 0:
+            continue
+        w, q, hand, worst, worst_q = _pick(pa, q1[sub], R[sub], H[sub], sigma[sub], pitches,
+                                           None if seeds is None else seeds[sub])
+        r = np.arange(sub.size)
+        b = _rule(pitches, w)
+        bw = w[r, b]
+        tgt = idx[sub]
+        better = bw > out.hand_range[tgt]
+        chosen = tgt[better]
+        out.q[chosen] = q[r, b][better]
+        out.pitch[chosen] = _wrap(pitches[r, b][better])
+        out.hand_pitch[chosen] = hand[r, b][better]
+        out.hand_range[chosen] = bw[better]
+        out.ok[chosen] = True
         wi = np.argmin(worst, axis=1)
-        wv = worst[rows, wi]
-        lower = wv < out.worst[idx]
-        out.worst[idx[lower]] = wv[lower]
-        out.worst_q[idx[lower]] = worst_q[rows, wi][lower]
-        left = out.hand_range[idx] <= 0
-        if not left.any():
-            return
-        idx, q1, R, H = idx[left], q1[left], R[left], H[left]
-        seeds = None if seeds is None else seeds[left]
+        wv = worst[r, wi]
+        lower = wv < out.worst[tgt]
+        out.worst[tgt[lower]] = wv[lower]
+        out.worst_q[tgt[lower]] = worst_q[r, wi][lower]
 
 
 def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
@@ -375,18 +401,18 @@ def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
     q1, R, H = q1[0], R[0], H[0]
     phi4 = _pointer_phi(pa, sigma, pitch)
     if hand_pitch is not None:
-        phi3 = _direction_angle(sigma, hand_pitch) - 0.0
+        phi3 = _direction_angle(sigma, hand_pitch)
         elbow = np.array([1.0, -1.0])
         qp, valid = planar_joints(pa, R[:, None], H[:, None], phi4[:, None], phi3[:, None], elbow)
         q = np.concatenate([np.broadcast_to(q1[:, None, None], (2, 2, 1)), qp], axis=-1).reshape(-1, 5)
-        okl = (valid.reshape(-1) & bool(inside[0])) & np.all(_limit_excess(pa, q) <= _ANGLE_TOL, axis=-1)
-        okl &= ~np.isnan(q).any(axis=-1)
-        q[~valid.reshape(-1) | ~bool(inside[0])] = np.nan
+        solvable = valid.reshape(-1) & inside[0]
+        q[~solvable] = np.nan
+        okl = solvable & np.all(_limit_excess(pa, np.nan_to_num(q, nan=1e9)) <= _ANGLE_TOL, axis=-1)
         facing = np.repeat([True, False], 2)
         el = np.tile(elbow, 2)
         return q, okl, facing, el, np.full(4, float(hand_pitch))
     mid, width, q, _ = hand_intervals(pa, q1, R, H, phi4)
-    keep = (width > 0) & bool(inside[0])
+    keep = (width > 0) & inside[0]
     s_idx, i_idx, e_idx = np.nonzero(keep)
     qs = q[s_idx, i_idx, e_idx]
     return (qs, np.ones(len(qs), bool), s_idx == 0, np.array([1.0, -1.0])[e_idx],

@@ -1,0 +1,170 @@
+"""Numerical inverse kinematics for any 5-joint parameter set: damped least squares (Levenberg-Marquardt).
+
+Task: the tip position (metres, base frame) and optionally the pointer pitch (radians, angle of the tool
+x axis to the horizontal, measured from the horizontal direction pointing away from the base axis; see
+``arpa.ik``). Each iteration linearises with the analytic geometric Jacobian (``arpa.kinematics.jacobian``),
+takes the damped step ``dq = (J^T J + lambda I)^-1 J^T e``, clips q to the joint limits (so an answer is
+never out of limits) and adapts lambda: accepted steps shrink it, rejected ones grow it. Starts that do
+not converge are restarted from random in-limit configurations (seeded, so results are repeatable).
+Everything is vectorized over a batch of problems.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arpa.kinematics import jacobian, joint_frames
+from arpa.model import ArmModel
+
+PITCH_WEIGHT = 0.1  # metres per radian: 1 rad of pitch error costs like 0.1 m of position error
+TOL = 1e-10  # metres (and radians times PITCH_WEIGHT): converged below this residual
+READY = np.array([0.0, 0.3, 0.6, 0.6, 0.3])  # default start, bent forwards: home (straight up) is singular
+
+
+def pointer_pitch_from_frames(frames):
+    """Pointer pitch (...) in radians from joint frames (..., 6, 4, 4): tool x axis vs the outward horizontal.
+
+    The outward horizontal is the arm's horizontal forward axis (frame 1 x), flipped when the tip is behind
+    the base axis, so a pointer aimed away from the base at any base angle has pitch 0 when level.
+    """
+    t = frames[..., -1, :3, 0]
+    tip = frames[..., -1, :3, 3]
+    x1 = frames[..., 0, :3, 0]
+    side = np.where(np.sum(x1[..., :2] * tip[..., :2], axis=-1) >= 0.0, 1.0, -1.0)
+    o = side[..., None] * x1
+    return np.arctan2(t[..., 2], np.sum(t * o, axis=-1))
+
+
+def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
+    """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5)."""
+    frames = joint_frames(arm, q)
+    J6 = jacobian(arm, q)
+    tip = frames[:, -1, :3, 3]
+    res = np.zeros((q.shape[0], 4))
+    res[:, :3] = tip - target
+    J = np.zeros((q.shape[0], 4, 5))
+    J[:, :3] = J6[:, :3]
+    if has_pitch:
+        t = frames[:, -1, :3, 0]
+        x1 = frames[:, 0, :3, 0]
+        side = np.where(np.sum(x1[:, :2] * tip[:, :2], axis=-1) >= 0.0, 1.0, -1.0)
+        o = side[:, None] * x1
+        tz, th = t[:, 2], np.sum(t * o, axis=-1)
+        dt = np.cross(np.swapaxes(J6[:, 3:], 1, 2), t[:, None, :])  # (M, 5, 3): omega_i x t
+        dtz = dt[:, :, 2]
+        dth = np.sum(dt * o[:, None, :], axis=-1)
+        norm = np.maximum(tz * tz + th * th, 1e-300)
+        err = np.arctan2(tz, th) - pitch
+        err = (err + np.pi) % (2 * np.pi) - np.pi
+        res[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch), 0.0, err)
+        J[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch)[:, None], 0.0, (th[:, None] * dtz - tz[:, None] * dth) / norm[:, None])
+    return res, J
+
+
+def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL):
+    """Run Levenberg-Marquardt from starts q0 (M, 5) towards targets (M, 3) [and pitches (M,), NaN = free].
+
+    Returns q (M, 5) within limits, the residual norm (M,) and the number of iterations used.
+    """
+    lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
+    q = np.clip(np.array(q0, dtype=float), lo, hi)
+    m = q.shape[0]
+    has_pitch = pitch is not None
+    pitch = np.full(m, np.nan) if pitch is None else np.asarray(pitch, dtype=float)
+    lam = np.full(m, 1e-4)
+    res, J = _residual_and_jacobian(arm, q, target, pitch, has_pitch)
+    cost = np.sum(res * res, axis=1)
+    active = np.flatnonzero(cost > tol * tol)
+    eye = np.eye(5)
+    it = 0
+    for it in range(1, max_iter + 1):
+        if active.size == 0:
+            break
+        Ja, ra = J[active], res[active]
+        JT = np.swapaxes(Ja, 1, 2)
+        A = JT @ Ja + lam[active, None, None] * eye
+        g = (JT @ ra[..., None])[..., 0]
+        dq = -np.linalg.solve(A, g[..., None])[..., 0]
+        # Joints pinned at a limit and pushed further out are frozen, and the step re-solved without them.
+        qa = q[active]
+        pinned = ((qa <= lo + 1e-12) & (dq < 0)) | ((qa >= hi - 1e-12) & (dq > 0))
+        redo = np.flatnonzero(pinned.any(axis=1))
+        if redo.size:
+            free = ~pinned[redo]
+            Jf = Ja[redo] * free[:, None, :]
+            A2 = np.swapaxes(Jf, 1, 2) @ Jf + lam[active[redo], None, None] * eye + (~free)[:, :, None] * eye
+            g2 = (np.swapaxes(Jf, 1, 2) @ ra[redo][..., None])[..., 0]
+            dq[redo] = -np.linalg.solve(A2, g2[..., None])[..., 0] * free
+        q_new = np.clip(qa + dq, lo, hi)
+        res_new, J_new = _residual_and_jacobian(arm, q_new, target[active], pitch[active], has_pitch)
+        cost_new = np.sum(res_new * res_new, axis=1)
+        good = cost_new < cost[active]
+        ia = active[good]
+        q[ia], res[ia], J[ia], cost[ia] = q_new[good], res_new[good], J_new[good], cost_new[good]
+        lam[ia] = np.maximum(lam[ia] / 3.0, 1e-12)
+        lam[active[~good]] *= 8.0
+        keep = (cost[active] > tol * tol) & (lam[active] < 1e6)
+        active = active[keep]
+    return q, np.sqrt(cost), it
+
+
+def solve_batch(arm: ArmModel, targets, pitch=None, seeds=None, restarts=32, tol=TOL, max_iter=60, rng_seed=0):
+    """Numerical IK for targets (N, 3) [pitch (N,) or None]: first from seeds (N, 5) (READY if None) with
+    the base turned towards the target,, then
+    up to ``restarts`` random in-limit starts for the problems that have not converged.
+
+    Returns q (N, 5) within limits (the best attempt), residual (N,), converged mask (N,).
+    """
+    targets = np.asarray(targets, dtype=float)
+    n = targets.shape[0]
+    lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
+    starts = np.broadcast_to(READY, (n, 5)) if seeds is None else np.asarray(seeds, dtype=float)
+    q, res, _ = refine(arm, face_target(arm, starts, targets), targets, pitch, max_iter, tol)
+    rng = np.random.default_rng(rng_seed)
+    batch = 8
+    for _ in range(0, restarts, batch):
+        todo = np.flatnonzero(res > tol)
+        if todo.size == 0:
+            break
+        rep = np.repeat(todo, batch)
+        tries = face_target(arm, rng.uniform(lo, hi, (rep.size, 5)), targets[rep])
+        qt, rt, _ = refine(arm, tries, targets[rep], None if pitch is None else np.asarray(pitch)[rep], max_iter, tol)
+        rt = rt.reshape(todo.size, batch)
+        k = np.argmin(rt, axis=1)
+        best = rt[np.arange(todo.size), k]
+        better = best < res[todo]
+        res[todo[better]] = best[better]
+        q[todo[better]] = qt.reshape(todo.size, batch, 5)[np.arange(todo.size), k][better]
+    return q, res, res <= tol
+
+
+def face_target(arm: ArmModel, q, targets):
+    """Starts q (M, 5) with the base turned so the tip's azimuth matches the target's (kept within limits)."""
+    q = np.array(q, dtype=float)
+    tip = joint_frames(arm, q)[:, -1, :3, 3]
+    turn = np.arctan2(targets[:, 1], targets[:, 0]) - np.arctan2(tip[:, 1], tip[:, 0])
+    near = np.hypot(targets[:, 0], targets[:, 1]) < 1e-9
+    q1 = (q[:, 0] + np.where(near, 0.0, turn) + np.pi) % (2 * np.pi) - np.pi
+    lo, hi = arm.joint_limits[0]
+    flip = (q1 < lo) | (q1 > hi)
+    q1 = np.where(flip, (q1 + 2 * np.pi) % (2 * np.pi) - np.pi, q1)
+    q[:, 0] = np.clip(q1, lo, hi)
+    return q
+
+
+def main():
+    """Solve a few random reachable targets of the default arm and print the convergence."""
+    from arpa.kinematics import tip_position
+    from arpa.model import load_arm
+
+    arm = load_arm()
+    rng = np.random.default_rng(0)
+    q_true = rng.uniform(arm.joint_limits[:, 0], arm.joint_limits[:, 1], (5, 5))
+    targets = tip_position(arm, q_true)
+    q, res, ok = solve_batch(arm, targets)
+    for t, r, k in zip(targets, res, ok):
+        print(f"target {t.round(4)} m: converged={k} residual={r:.1e} m")
+
+
+if __name__ == "__main__":
+    main()
