@@ -8,8 +8,10 @@ with the detection drawn. With ``--port`` and ``--camera`` the same loop drives 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +25,7 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 # Calibration reference points on the table (m): origin, x-max, y-max, the fourth corner, as in the lesson.
 REFERENCE_XY = np.array([[0.06, -0.12], [0.24, -0.12], [0.06, 0.12], [0.24, 0.12]])
 VERIFY_XY = (0.15, 0.0)
+MARKER_RADIUS = 0.0075  # a 15 mm red sticker
 
 
 @dataclass
@@ -111,7 +114,8 @@ def run_demo(
     targets = [np.asarray(t, dtype=float) for t in targets]
 
     real_camera = camera_index is not None  # a webcam: a person places the marker
-    twin = Twin(model)
+    with _c_stdout_to_stderr():  # pybullet prints its banner on stdout, which --json - keeps for the records
+        twin = Twin(model)
     closers = [twin]
     try:
         arm = twin
@@ -148,8 +152,13 @@ def run_demo(
                 if marker is not None:
                     twin.remove_marker(marker)
                     marker = None
-                if twin.on_table(target):
-                    marker = twin.add_marker(target)
+                if not twin.on_table(target, radius=MARKER_RADIUS):
+                    rec = record_of(CycleResult(ok=False, reason=f"target ({target[0]:.3f}, {target[1]:.3f}) m is off the "
+                                                f"simulated table: nothing placed, nothing moved"), target)
+                    records.append(rec)
+                    log(_cycle_line(i, rec))
+                    continue
+                marker = twin.add_marker(target, radius=MARKER_RADIUS)
             if interactive:
                 from arpa.ready import wait_for_key
 
@@ -177,6 +186,19 @@ def run_demo(
         if path is not None:
             log(f"{label}: {path}")
     return DemoOutputs(records, json_out, html_path, png_path, code)
+
+
+@contextlib.contextmanager
+def _c_stdout_to_stderr():
+    """Send what C code writes to file descriptor 1 to stderr for a while."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _cycle_line(i: int, rec: dict) -> str:
