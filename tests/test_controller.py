@@ -1,0 +1,150 @@
+"""The full loop on the twin: touches, refusals before anything moves, and safe recovery from failures."""
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from arpa.camera import TwinCamera
+from arpa.controller import Controller, ControllerConfig, State
+from arpa.demo import EXIT_OK, EXIT_REFUSED, REFERENCE_XY, calibrate_in_twin, run_demo
+from arpa.kinematics import joint_frames
+from arpa.ready import ReadySignal, wait_for_key
+from arpa.sim import Twin
+
+
+@pytest.fixture(scope="module")
+def rig():
+    twin = Twin("arpa2018")
+    camera = TwinCamera(twin)
+    marker = twin.add_marker(REFERENCE_XY[0])
+    calibration, report = calibrate_in_twin(twin, camera, marker)
+    assert report.passed
+    twin.remove_marker(marker)
+    yield twin, camera, calibration
+    twin.close()
+
+
+@pytest.fixture
+def twin_controller(rig):
+    twin, camera, calibration = rig
+    for marker in list(twin.markers):
+        twin.remove_marker(marker)
+    twin.move_to(twin.model.home)
+    twin.wait_until_still()
+    twin.trajectory.clear()
+    return twin, Controller(twin, camera, calibration, ControllerConfig())
+
+
+def cycle(controller):
+    controller.ready()
+    return controller.run_cycle(timeout=1)
+
+
+def assert_nothing_moved(twin):
+    q = twin.trajectory.q
+    assert len(q) == 0 or np.allclose(q, twin.model.home, atol=1e-9)
+
+
+def test_demo_touches_20_seeded_random_placements(tmp_path):
+    out = run_demo(seed=11, n_random=20, json_path=str(tmp_path / "run.json"), out_dir=tmp_path, log=lambda *a: None)
+    records = json.loads((tmp_path / "run.json").read_text())
+    assert out.exit_code == EXIT_OK and len(records) == 20
+    errors = [r["error_mm"] for r in records]
+    assert all(r["ok"] and r["moved"] for r in records), [r["reason"] for r in records if not r["ok"]]
+    assert max(errors) <= 3.0, errors
+    assert {"target_xy", "detected_xy", "tip_xyz", "error_mm", "touch_s", "cycle_s", "ok", "reason", "moved"} <= set(records[0])
+    assert out.html_path.exists() and out.html_path.stat().st_size > 10_000
+    assert out.png_path.exists()
+
+
+def test_unreachable_and_off_table_targets_are_refused_before_anything_moves(tmp_path):
+    out = run_demo(targets=[(0.30, 0.10), (0.9, 0.0)], out_dir=tmp_path, log=lambda *a: None)
+    assert out.exit_code == EXIT_REFUSED
+    far, off = out.records
+    assert not far["ok"] and not far["moved"] and "out of reach" in far["reason"]
+    assert not off["ok"] and not off["moved"] and "off the simulated table" in off["reason"]
+
+
+def test_no_marker_is_refused_and_nothing_moves(twin_controller):
+    twin, controller = twin_controller
+    result = cycle(controller)
+    assert not result.ok and not result.moved and not result.error
+    assert "no marker" in result.reason
+    assert_nothing_moved(twin)
+
+
+def test_two_similar_markers_are_refused(twin_controller):
+    twin, controller = twin_controller
+    twin.add_marker((0.12, 0.05))
+    twin.add_marker((0.15, -0.06))
+    result = cycle(controller)
+    assert not result.ok and not result.moved and "several markers" in result.reason
+    assert_nothing_moved(twin)
+
+
+def test_without_a_ready_signal_nothing_happens(twin_controller):
+    twin, controller = twin_controller
+    twin.add_marker((0.12, 0.05))
+    result = controller.run_cycle(timeout=0.01)
+    assert not result.ok and result.reason == "no ready signal"
+    assert_nothing_moved(twin)
+
+
+def test_the_cycle_keeps_every_joint_above_the_table_and_ends_at_home(twin_controller):
+    twin, controller = twin_controller
+    twin.add_marker((0.10, -0.08))
+    result = cycle(controller)
+    assert result.ok, result.reason
+    z = joint_frames(twin.model, twin.trajectory.q)[:, :, 2, 3]
+    assert z[:, 2:5].min() >= controller.config.joint_clearance - 1e-3
+    assert z[:, 5].min() >= controller.config.touch_height - 5e-4  # the tip goes no lower than the touch
+    np.testing.assert_allclose(twin.positions(), twin.model.home, atol=1e-3)
+    states = [e[0] for e in result.events if e[3].startswith("-> ")]
+    assert states == ["acquire", "plan", "approach", "touch", "dwell", "return", "idle"]
+    assert result.touch_s < result.cycle_s
+
+
+def test_a_marker_moved_during_the_approach_aborts_and_goes_home(twin_controller):
+    twin, controller = twin_controller
+    marker = twin.add_marker((0.12, -0.05))
+
+    def nudge(state):
+        if state is State.APPROACH:
+            twin.move_marker(marker, (0.16, 0.03))
+
+    controller.on_transition = nudge
+    result = cycle(controller)
+    assert result.moved and not result.ok and "moved" in result.reason
+    np.testing.assert_allclose(twin.positions(), twin.model.home, atol=1e-3)
+
+
+class FailingCamera:
+    """A camera that breaks after n frames, like a webcam unplugged mid-cycle."""
+
+    def __init__(self, camera, n):
+        self.camera, self.n = camera, n
+
+    def read(self):
+        self.n -= 1
+        if self.n < 0:
+            raise OSError("camera unplugged")
+        return self.camera.read()
+
+
+def test_a_failure_mid_cycle_brings_the_arm_home(twin_controller, rig):
+    twin, controller = twin_controller
+    controller.camera = FailingCamera(rig[1], controller.config.frames)  # dies at the look from above
+    twin.add_marker((0.12, 0.04))
+    result = cycle(controller)
+    assert result.error and result.moved and "camera unplugged" in result.reason
+    np.testing.assert_allclose(twin.positions(), twin.model.home, atol=1e-3)
+
+
+def test_ready_from_a_terminal_key(monkeypatch):
+    signal = ReadySignal()
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n"))
+    assert wait_for_key(signal, prompt="") and signal.wait(0)
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    assert not wait_for_key(signal, prompt="") and not signal.is_set()
