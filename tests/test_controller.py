@@ -148,3 +148,18 @@ def test_ready_from_a_terminal_key(monkeypatch):
     assert wait_for_key(signal, prompt="") and signal.wait(0)
     monkeypatch.setattr("sys.stdin", io.StringIO(""))
     assert not wait_for_key(signal, prompt="") and not signal.is_set()
+
+
+@pytest.mark.firmware
+def test_the_serial_arm_path_completes_a_cycle_against_the_simulated_firmware(tmp_path):
+    from arpa.firmware import missing_tools, simulated
+
+    if missing_tools():
+        pytest.skip(f"firmware tools missing: {missing_tools()}")
+    with simulated() as firmware:
+        out = run_demo(targets=[(0.12, 0.03)], port=firmware.port, out_dir=tmp_path, log=lambda *a: None)
+        pulses = firmware.pulse_widths(3)  # the shoulder servo's pin: it really moved
+    (record,) = out.records
+    assert out.exit_code == EXIT_OK and record["ok"] and record["error_mm"] <= 3.0, record
+    widths = [w for _, w in pulses]
+    assert max(widths) - min(widths) > 100
