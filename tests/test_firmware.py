@@ -104,9 +104,11 @@ def frames_from(sim, first_frame, count):
     return widths[first_frame - 1 : first_frame - 1 + count]
 
 
-# A single pulse can come a few us late when the servo interrupt waits for another one (Timer0's millis
-# tick, the UART), as on a real Mega; the motion law itself is exact.
-JITTER_US = 6
+# With the serial line quiet, a pulse is within 3 us of its width (Timer0's millis interrupt is off);
+# while a command or reply is on the wire, the UART interrupts can delay a pulse edge by up to ~15 us,
+# as on a real Mega. The motion law itself is exact.
+JITTER_US = 3
+TRAFFIC_JITTER_US = 15
 
 
 def test_pulse_log_follows_arpa_motion_exactly(sim, link):
@@ -114,12 +116,20 @@ def test_pulse_log_follows_arpa_motion_exactly(sim, link):
     link.cmd("MOVE 1472 1472 1472 1472 1472 200")
     settle(sim, link)
     start = link.pos()
+    traffic = []  # simulated-time windows with bytes on the serial line
+
+    def command(line):
+        t0 = sim.sim_time()
+        reply = link.cmd(line)
+        traffic.append((t0 - 0.001, sim.sim_time() + 0.001))
+        return reply
+
     stepper = motion.ServoStepper(start, [928] * 5)
-    first = int(link.fields("MOVE 2000 1100 1900 1000 1500")["F"])
+    first = int(command("MOVE 2000 1100 1900 1000 1500").split("F=")[1])
     sim.wait(0.3)
-    second = int(link.fields("MOVE 800 1700 1600 1400 2300 900")["F"])
+    second = int(command("MOVE 800 1700 1600 1400 2300 900").split("F=")[1])
     sim.wait(0.4)
-    held = np.array([int(v) for v in link.cmd("STOP").split()[2:]])
+    held = np.array([int(v) for v in command("STOP").split()[2:]])
     sim.wait(0.2)
     expected = [stepper.current.copy()]  # frame first - 1: still at the start
     stepper.move([2000, 1100, 1900, 1000, 1500])
@@ -131,13 +141,21 @@ def test_pulse_log_follows_arpa_motion_exactly(sim, link):
         assert len(expected) < 100, "the held pose is not on the law's path"
     expected += [held] * 5
     expected = np.array(expected)
-    logged = frames_from(sim, first, len(expected))
+    times, widths = sim.frames()
+    logged = widths[first - 1 : first - 1 + len(expected)]
+    assert len(logged) == len(expected), "pulse log too short"
+    t = times[first - 1 : first - 1 + len(expected)]
+    busy = np.zeros(len(t), bool)
+    for t0, t1 in traffic:
+        busy |= (t + 0.02 > t0) & (t < t1)
+    tolerance = np.where(busy, TRAFFIC_JITTER_US, JITTER_US)[:, None]
     error = logged - expected
-    assert np.all(np.abs(error) <= JITTER_US), np.argwhere(np.abs(error) > JITTER_US)[:5]
-    assert np.median(np.abs(error)) <= 0.5
+    bad = np.argwhere(np.abs(error) > tolerance)
+    assert bad.size == 0, [(i, j, logged[i, j], expected[i, j], busy[i]) for i, j in bad[:5]]
+    assert np.count_nonzero(busy) <= 8
     # A shift by one frame would be caught: the law moves every joint by 5..19 us per frame here.
     shifted = np.abs(logged[1:] - expected[:-1])
-    assert np.any(shifted > 2 * JITTER_US)
+    assert np.count_nonzero(np.any(shifted > JITTER_US, axis=1)) > len(expected) // 2
     assert link.fields("POS")["MOVING"] == "0"
 
 

@@ -15,6 +15,11 @@ LineReader line;
 char reply[REPLY_MAX];
 uint32_t latched_frame = 0;  // the servo driver's frame count when we last computed a frame
 
+// Milliseconds since power-up, counted in servo frames.
+uint32_t now_ms() {
+  return ArpaServo::frameCount() * (uint32_t)MOTION_FRAME_MS;
+}
+
 // Write the motion's current pulse widths; the driver sends them from the next frame on.
 void write_servos() {
   for (uint8_t j = 0; j < N_JOINTS; j++) {
@@ -35,7 +40,10 @@ void setup() {
   Serial.print(N_JOINTS);
   Serial.print(F(" proto="));
   Serial.println(ARPA_PROTOCOL_VERSION);
-  state.last_command_ms = millis();
+  // The servo frames are our clock (20 ms each), so Timer0's millis() interrupt is switched off: it was
+  // the main cause of pulses coming a few us late. Do not use millis()/delay() in this sketch.
+  TIMSK0 &= ~_BV(TOIE0);
+  state.last_command_ms = now_ms();
 }
 
 void loop() {
@@ -49,7 +57,7 @@ void loop() {
   }
   while (Serial.available() > 0) {
     if (line_reader_feed(line, (uint8_t)Serial.read())) {
-      handle_line(state, line, millis(), reply);
+      handle_line(state, line, now_ms(), reply);
       line_reader_init(line);
       if (reply[0]) {
         Serial.print(reply);
@@ -58,5 +66,5 @@ void loop() {
       break;  // one command per pass, so frames are never late
     }
   }
-  watchdog_check(state, millis());
+  watchdog_check(state, now_ms());
 }
