@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -149,9 +148,10 @@ def random_camera(rng, tilt_max=35.0):
 
 def main():
     rng = np.random.default_rng(SEED)
-    if OUT.exists():
-        shutil.rmtree(OUT)
-    OUT.mkdir(parents=True)
+    OUT.mkdir(parents=True, exist_ok=True)
+    for old in OUT.iterdir():  # old images and truth; README.md stays
+        if old.suffix in (".png", ".jpg", ".json"):
+            old.unlink()
     scene = Scene(rng)
     records = []
 
