@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arpa.arm_interface import ArmInterface, command_pulses
+from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles
 
 
 class Trajectory:
@@ -129,3 +129,52 @@ class Mirror(ArmInterface):
     def close(self) -> None:
         for arm in self.arms:
             arm.close()
+
+
+# --- synchronization: compare two arms' per-frame records of the same command stream ------------------
+
+
+def frame_trajectory(model, widths_us, frame_s: float = 0.02) -> Trajectory:
+    """A pulse log grouped by servo frame (N, 5) us -> Trajectory with t = frame number x 20 ms."""
+    traj = Trajectory()
+    for k, w in enumerate(np.asarray(widths_us, dtype=float)):
+        traj.append(k * frame_s, pulses_to_angles(model, w))
+    return traj
+
+
+def median3(x) -> np.ndarray:
+    """Running median of three along the first axis (ends kept): removes single-frame spikes, such as one
+    jittered pulse in a tracking error, and keeps anything that lasts two frames or more."""
+    x = np.asarray(x, dtype=float)
+    out = x.copy()
+    if len(x) >= 3:
+        out[1:-1] = np.median(np.stack([x[:-2], x[1:-1], x[2:]]), axis=0)
+    return out
+
+
+def frames_after(traj: Trajectory, command_times) -> list[np.ndarray]:
+    """Split a per-frame trajectory at the commands: for command i, the samples (n_i, 5) strictly after it
+    and up to (and including) the last frame before command i + 1."""
+    t, q = traj.t, traj.q
+    cuts = list(command_times) + [np.inf]
+    return [q[(t > cuts[i]) & (t <= cuts[i + 1])] for i in range(len(command_times))]
+
+
+def tracking_error(a: Trajectory, a_commands, b: Trajectory, b_commands) -> np.ndarray:
+    """q_a - q_b (N, 5) rad over every frame after each command, frames matched by their number after it.
+
+    a_commands, b_commands: the times of the same commands on each trajectory's clock. Where one arm's
+    stretch is shorter (it got the next command sooner, or stopped recording) it is held at its last sample.
+    """
+    if len(a_commands) != len(b_commands):
+        raise ValueError(f"need the same commands on both clocks, got {len(a_commands)} and {len(b_commands)}")
+    def held(s, n):
+        return np.vstack([s, np.repeat(s[-1:], n - len(s), axis=0)])
+
+    out = []
+    for sa, sb in zip(frames_after(a, a_commands), frames_after(b, b_commands)):
+        if len(sa) == 0 or len(sb) == 0:
+            raise ValueError("a command has no recorded frames after it on one of the arms")
+        n = max(len(sa), len(sb))
+        out.append(held(sa, n) - held(sb, n))
+    return np.vstack(out)

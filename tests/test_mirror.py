@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from arpa.arm_interface import ArmInterface, JointLimitError
-from arpa.mirror import Mirror, Trajectory
+from arpa.mirror import Mirror, Trajectory, frame_trajectory, median3, tracking_error
 from arpa.model import load_arm
 from arpa.sim import Twin
 
@@ -104,3 +104,40 @@ def test_trajectory_sample_and_hold():
 def test_a_mirror_needs_arms():
     with pytest.raises(ValueError):
         Mirror([])
+
+
+def test_median3_removes_one_frame_spikes_only():
+    x = np.zeros((9, 5))
+    x[3, 1] = 5.0  # one frame: removed
+    x[6:8, 2] = 2.0  # two frames: kept
+    m = median3(x)
+    assert m[3, 1] == 0 and np.array_equal(m[:, 2], x[:, 2])
+
+
+def test_tracking_error_matches_frames_after_each_command():
+    """Two twins get the same commands at different moments of their clocks: frame-matched error is zero."""
+    a, b = Twin(), Twin()
+    b.step(0.013)  # b's commands arrive at another phase of its frame clock
+    times_a, times_b = [], []
+    for q in (Q1, Q2):
+        times_a.append(a.now())
+        times_b.append(b.now())
+        a.move_to(q)
+        b.move_to(q)
+        a.wait_until_still()
+        b.wait_until_still()
+        b.step(0.1)  # b waits longer before the next command
+    err = tracking_error(a.trajectory, times_a, b.trajectory, times_b)
+    assert len(err) > 50 and np.abs(err).max() == 0.0
+    late = tracking_error(a.trajectory, times_a, b.trajectory, [t + 0.02 for t in times_b])
+    assert np.degrees(np.abs(median3(late)).max()) > 1.0
+    with pytest.raises(ValueError):
+        tracking_error(a.trajectory, times_a, b.trajectory, times_b[:1])
+    a.close()
+    b.close()
+
+
+def test_frame_trajectory_converts_pulses():
+    model = load_arm()
+    traj = frame_trajectory(model, [[1472] * 5, [1472 + 590.7832] * 5])
+    assert np.allclose(traj.t, [0.0, 0.02]) and np.allclose(traj.q[1], 1.0)
