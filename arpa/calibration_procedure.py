@@ -28,7 +28,8 @@ RIG_2018_VERIFY = (0.095, 0.13)
 
 @dataclass(frozen=True)
 class PointMeasurement:
-    """The marker measured at one reference point: mean pixel, spread (RMS px), share of frames it was seen."""
+    """The marker measured at one reference point: mean pixel, spread (RMS px), share of frames it was seen
+    and share of frames with more than one red blob (the largest is taken)."""
 
     name: str
     table_xy: tuple[float, float]
@@ -36,6 +37,7 @@ class PointMeasurement:
     spread_px: float
     found_fraction: float
     frames: int
+    crowded_fraction: float = 0.0
 
 
 @dataclass
@@ -103,11 +105,12 @@ def measure_point(source, name: str, table_xy, frames: int = 30, settle_frames: 
         raise ValueError(f"frames must be >= 1, got {frames}")
     for _ in range(settle_frames):
         source.read()
-    centers = []
+    centers, crowded = [], 0
     for k in range(frames):
         markers = detect(source.read())
         if markers:
             centers.append(markers[0].center)
+            crowded += len(markers) > 1
         if out is not None:
             progress_bar(k + 1, frames, name, out)
     found = len(centers) / frames
@@ -125,7 +128,7 @@ def measure_point(source, name: str, table_xy, frames: int = 30, settle_frames: 
         )
     mean = c.mean(axis=0)
     return PointMeasurement(name, (float(table_xy[0]), float(table_xy[1])), (float(mean[0]), float(mean[1])),
-                            spread, found, frames)
+                            spread, found, frames, crowded / frames)
 
 
 def run_calibration(source, reference_xy, place=None, frames_per_point: int = 30, verify_xy=RIG_2018_VERIFY,
@@ -148,6 +151,11 @@ def run_calibration(source, reference_xy, place=None, frames_per_point: int = 30
     for name, xy in refs.items():
         place(name, xy)
         report.points.append(measure_point(source, name, xy, frames_per_point, out=out, **measure_options))
+    crowded = [m.name for m in report.points if m.crowded_fraction > 0.5]
+    if crowded:
+        report.warnings.append(
+            f"more than one red blob in view at {crowded}: the largest was taken; remove other red things"
+        )
     pixels = np.array([m.pixel for m in report.points])
     table = np.array([m.table_xy for m in report.points])
     cal = fit_homography(pixels, table, K=getattr(source, "K", None) if K is None else K)

@@ -2,6 +2,7 @@
 
 import io
 
+import cv2
 import numpy as np
 import pytest
 
@@ -59,6 +60,21 @@ def test_synthetic_rig_calibrates():
     cal, report = run_calibration(rig, REFS, place=rig.place, frames_per_point=10, K=rig.K, out=None)
     assert report.passed and report.verification_error_mm < 1.0
     assert 0.1 < report.points[0].spread_px < 0.5
+
+
+def test_other_red_things_in_view_give_a_warning():
+    rig = SyntheticRig()
+    plain = rig.read
+
+    def with_a_red_cap():
+        img = plain()
+        cv2.circle(img, (30, 30), 5, (30, 30, 200), -1)  # smaller than the marker, always in view
+        return img
+
+    rig.read = with_a_red_cap
+    cal, report = run_calibration(rig, REFS, place=rig.place, frames_per_point=3, out=None)
+    assert report.passed and all(m.crowded_fraction == 1.0 for m in report.points)
+    assert any("more than one red blob" in w for w in report.warnings) and "warning:" in str(report)
 
 
 def test_marker_seen_in_too_few_frames_is_refused():
