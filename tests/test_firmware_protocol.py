@@ -1,0 +1,214 @@
+"""The firmware's line protocol against the real ELF in simavr: replies, checksums, and garbage.
+
+The parser must never hang or move on garbage (binary bytes, overlong and half lines, bursts that
+overflow the 64-byte receive buffer) and must recover at the next line end.
+"""
+
+import random
+import re
+import time
+
+import numpy as np
+import pytest
+import serial
+
+from arpa.firmware import missing_tools, simulated
+from arpa.hardware import checksum
+
+pytestmark = [
+    pytest.mark.firmware,
+    pytest.mark.skipif(bool(missing_tools()), reason=f"firmware tools missing: {missing_tools()}"),
+]
+
+LO = np.array([544, 1008, 544, 544, 544])
+HI = np.array([2400, 1936, 2400, 2400, 2400])
+TRAFFIC_JITTER_US = 15
+
+
+class Link:
+    def __init__(self, port):
+        self.ser = serial.Serial(port, 115200, timeout=2)
+
+    def send(self, data: bytes):
+        self.ser.write(data)
+
+    def cmd(self, line: str) -> str:
+        self.ser.write((line + "\n").encode("latin-1"))
+        reply = self.ser.readline().decode("ascii").strip()
+        while reply.startswith("READY"):
+            reply = self.ser.readline().decode("ascii").strip()
+        assert reply, f"no reply to {line!r}"
+        return reply
+
+    def pos(self) -> np.ndarray:
+        return np.array([int(v) for v in self.cmd("POS").split()[2:7]])
+
+    def drain(self, quiet=0.15):
+        """Read until nothing arrives for `quiet` seconds; returns the lines."""
+        data = b""
+        self.ser.timeout = quiet
+        while True:
+            chunk = self.ser.read(4096)
+            if not chunk:
+                break
+            data += chunk
+        self.ser.timeout = 2
+        return data.decode("ascii", errors="replace").splitlines()
+
+
+@pytest.fixture(scope="module")
+def sim():
+    with simulated() as s:
+        yield s
+
+
+@pytest.fixture
+def link(sim):
+    link = Link(sim.port)
+    link.drain(0.05)
+    assert link.cmd("PING").startswith("PONG")
+    for _ in range(100):  # start each test with the arm still
+        if "MOVING=0" in link.cmd("POS"):
+            break
+        sim.wait(0.05)
+    yield link
+    link.ser.close()
+
+
+def with_sum(line: str) -> str:
+    return f"{line}*{checksum(line)}"
+
+
+def test_ping_and_every_command_gets_exactly_one_reply(link):
+    assert re.fullmatch(r"PONG ARPA-ARM fw=\d+\.\d+\.\d+ joints=5 proto=1", link.cmd("PING"))
+    lines = ["POS", "SPEED", "LIMITS", "WATCHDOG", "HELP", "STOP", "bogus", "MOVE 1 2 3", "ping"]
+    link.send(b"".join((line + "\n").encode() for line in lines))  # 60 bytes: fits the receive buffer
+    time.sleep(0.2)
+    replies = link.drain()
+    assert len(replies) == len(lines), replies
+    assert all(r.startswith(("OK ", "ERR ", "PONG ")) for r in replies)
+    assert replies[6].startswith("ERR 1 ") and replies[7].startswith("ERR 2 ") and replies[8].startswith("PONG")
+
+
+def test_blank_lines_get_no_reply_and_crlf_works(link):
+    link.send(b"\n\r\n   \n\t\n")
+    assert link.drain(0.1) == []
+    link.send(b"PING\r\n")
+    assert link.drain()[0].startswith("PONG")
+
+
+def test_units_degrees_and_speeds(sim, link):
+    assert link.cmd("MOVEDEG 900 0 1800 450 900 100").startswith("ERR 3")  # shoulder 0 deg: 544 < 1008
+    reply = link.cmd("MOVEDEG 0 900 1800 450 900 100")
+    assert reply.startswith("OK MOVE T=")
+    for _ in range(100):
+        if "MOVING=0" in link.cmd("POS"):
+            break
+        sim.wait(0.05)
+    assert list(link.pos()) == [544, 1472, 2400, 1008, 1472]
+    assert link.cmd("SPEEDDEG 90 45 180 90 90") == "OK SPEED 928 464 1856 928 928"
+    assert link.cmd("SPEED 0 928 928 928 928").startswith("ERR 6")
+    assert link.cmd("SPEED 928 928 928 928 928") == "OK SPEED 928 928 928 928 928"
+    assert link.cmd("MOVE 1472 1472 1472 1472 1472 70000").startswith("ERR 6")
+    assert link.cmd("home 100").startswith("OK MOVE")  # commands are case-insensitive
+
+
+def test_checksums_are_checked_when_present(link):
+    assert link.cmd(with_sum("PING")) == with_sum(link.cmd("PING"))  # the reply carries one too
+    assert link.cmd(f"PING*{checksum('PING').lower()}").startswith("PONG")
+    before = link.pos()
+    bad = "MOVE 2000 1472 1472 1472 1472*" + format(int(checksum("MOVE 2000 1472 1472 1472 1472"), 16) ^ 1, "02X")
+    reply = link.cmd(bad)
+    assert reply.startswith("ERR 4 ") and reply.endswith("*" + checksum(reply.rsplit("*", 1)[0]))
+    for malformed in ("PING*", "PING*1", "PING*XYZ", "PING*123"):
+        assert link.cmd(malformed).startswith("ERR 4 "), malformed
+    assert np.array_equal(link.pos(), before)
+
+
+def test_overlong_binary_and_half_lines_are_refused_and_it_recovers(link):
+    before = link.pos()
+    assert link.cmd("MOVE " + "1" * 200).startswith("ERR 5 ")
+    assert link.cmd("PI\x00NG").startswith("ERR 7 ")
+    assert link.cmd("P\xffING").startswith("ERR 7 ")
+    link.send(b"MOVE 2000 2000")  # half a line, then the host gives up and starts over
+    time.sleep(0.05)
+    assert link.cmd("").startswith("ERR 2 ")  # the line end completes the half line: refused
+    assert link.cmd("PING").startswith("PONG")
+    assert np.array_equal(link.pos(), before)
+
+
+def test_a_burst_that_overflows_the_receive_buffer_is_survived(sim, link):
+    before = link.pos()
+    n = 40
+    link.send(b"POS\n" * n + b"PING\n" * n)  # 360 bytes at once, while it is busy replying
+    time.sleep(0.5)
+    replies = link.drain(0.3)
+    assert 0 < len(replies) <= 2 * n
+    assert all(r.startswith(("OK POS", "PONG", "ERR ")) for r in replies), replies
+    # Bytes were lost, perhaps a line end: an empty line ends whatever half line is left.
+    link.send(b"\n")
+    assert len(link.drain(0.1)) <= 1
+    assert link.cmd("PING").startswith("PONG")
+    assert np.array_equal(link.pos(), before)
+
+
+def garbage_lines(rng: random.Random, n: int):
+    """n seeded garbage lines: binary bytes, random text, overlong lines, broken commands."""
+    words = ["MOVE", "MOVEDEG", "SPEED", "LIMIT", "HOME", "WATCHDOG", "move", "*", "-", "99999", "1472"]
+    for _ in range(n):
+        kind = rng.random()
+        if kind < 0.35:
+            line = bytes(rng.choice([b for b in range(256) if b not in (10, 13)]) for _ in range(rng.randint(1, 6)))
+        elif kind < 0.65:
+            line = "".join(rng.choice("ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789 *-") for _ in range(rng.randint(1, 6)))
+            line = line.encode()
+        elif kind < 0.66:
+            line = bytes(rng.randint(32, 126) for _ in range(rng.randint(81, 120)))
+        else:  # a command word with wrong arguments, or a corrupted checksum
+            line = " ".join(rng.choice(words) for _ in range(rng.randint(1, 3)))
+            if rng.random() < 0.5:
+                line += "*" + format(rng.randint(0, 255), "02X")
+            line = line.encode()
+        yield line
+
+
+VALID = re.compile(
+    r"(?i)(MOVE|MOVEDEG)( +\d+){5,6}|HOME( +\d+)?|(SPEED|SPEEDDEG)( +\d+){5}|LIMIT( +\d+){3}|WATCHDOG +\d+|STOP"
+)
+
+
+def could_be_valid(line: bytes) -> bool:
+    """True for the rare garbage line that happens to be a well-formed command that changes something."""
+    text = line.decode("latin-1").strip(" \t")
+    body, star, cs = text.rpartition("*")
+    if star:
+        if not (len(cs) == 2 and all(c in "0123456789ABCDEFabcdef" for c in cs) and body.isascii()):
+            return False
+        if int(cs, 16) != int(checksum(body), 16):
+            return False
+        text = body
+    return bool(VALID.fullmatch(text.strip(" \t")))
+
+
+def test_ten_thousand_garbage_lines_leave_it_answering_and_within_limits(sim, link):
+    rng = random.Random(20180404)
+    lines = [line for line in garbage_lines(rng, 11_000) if not could_be_valid(line)][:10_000]
+    assert len(lines) == 10_000
+    before = link.pos()
+    start_frame = len(sim.frames()[0])
+    payload = b"\n".join(lines) + b"\n"
+    for i in range(0, len(payload), 512):  # as fast as the port takes it; replies are not read
+        link.send(payload[i : i + 512])
+        if i % 8192 == 0:
+            link.drain(0.0)
+    link.ser.flush()
+    link.drain(0.3)
+    link.send(b"\n")
+    link.drain(0.1)
+    assert link.cmd("PING").startswith("PONG")
+    assert np.array_equal(link.pos(), before), "garbage moved the arm"
+    _, widths = sim.frames()
+    during = widths[start_frame:]
+    assert len(during) * 0.020 > 0.9 * len(payload) * 10 / 115200  # it all went through the UART
+    assert np.all(during >= LO - TRAFFIC_JITTER_US) and np.all(during <= HI + TRAFFIC_JITTER_US)
+    assert np.all(np.abs(during - before) <= TRAFFIC_JITTER_US), "a pulse moved during the garbage"
