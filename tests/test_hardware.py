@@ -1,0 +1,310 @@
+"""arpa.hardware.SerialArm: against the real firmware in the simulator, and against scripted fake devices
+for the failure paths (no firmware, timeouts, garbled replies, ERR, a firmware restart)."""
+
+import dataclasses
+import math
+import os
+import select
+import threading
+import tty
+
+import numpy as np
+import pytest
+
+from arpa import motion
+from arpa.arm_interface import ArmInterface, JointLimitError, command_pulses
+from arpa.firmware import missing_tools, simulated
+from arpa.hardware import (
+    ArmConnectionError,
+    ArmProtocolError,
+    ArmTimeoutError,
+    FirmwareError,
+    FirmwareLimitError,
+    SerialArm,
+    checksum,
+)
+from arpa.model import load_arm
+
+ARM = load_arm("arpa2018")
+needs_firmware = [
+    pytest.mark.firmware,
+    pytest.mark.skipif(bool(missing_tools()), reason=f"firmware tools missing: {missing_tools()}"),
+]
+
+
+# --- scripted fake devices ------------------------------------------------------------------------
+
+
+class FakeDevice:
+    """A pty whose other end answers each line with respond(line) -> reply line or None (silence)."""
+
+    def __init__(self, respond):
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        self.port = os.ttyname(slave)
+        self._slave = slave
+        self.respond = respond
+        self.received = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        buf = b""
+        while not self._stop.is_set():
+            ready, _, _ = select.select([self.master], [], [], 0.02)
+            if not ready:
+                continue
+            try:
+                buf += os.read(self.master, 1024)
+            except OSError:
+                return
+            while b"\n" in buf:
+                line, buf = buf.split(b"\n", 1)
+                text = line.decode().strip()
+                self.received.append(text)
+                reply = self.respond(text)
+                if reply is not None:
+                    os.write(self.master, (reply + "\r\n").encode())
+
+    def close(self):
+        self._stop.set()
+        self._thread.join()
+        os.close(self.master)
+        os.close(self._slave)
+
+
+def signed(text):
+    return f"{text}*{checksum(text)}"
+
+
+def firmware_like(line):
+    """Answers the connect sequence as the firmware would (PING, SPEED, LIMIT, WATCHDOG)."""
+    body = line.rsplit("*", 1)[0]
+    word = body.split()[0]
+    if word == "PING":
+        return signed("PONG ARPA-ARM fw=1.0.0 joints=5 proto=1")
+    if word in ("SPEED", "LIMIT", "WATCHDOG"):
+        return signed("OK " + body)
+    return None
+
+
+@pytest.fixture
+def fake():
+    devices = []
+
+    def make(respond):
+        devices.append(FakeDevice(respond))
+        return devices[-1]
+
+    yield make
+    for d in devices:
+        d.close()
+
+
+def test_missing_port_gives_a_clear_connection_error():
+    with pytest.raises(ArmConnectionError, match="cannot open serial port '/dev/arpa-no-such-port'"):
+        SerialArm("/dev/arpa-no-such-port")
+
+
+def test_a_port_without_firmware_gives_a_clear_connection_error(fake):
+    dev = fake(lambda line: None)
+    with pytest.raises(ArmConnectionError, match="no ARPA firmware answered"):
+        SerialArm(dev.port, boot_timeout=0.5)
+    assert any(line.startswith("PING*") for line in dev.received)
+
+
+def test_connect_sends_the_models_speeds_and_limits_with_checksums(fake):
+    dev = fake(firmware_like)
+    arm = SerialArm(dev.port)
+    assert isinstance(arm, ArmInterface)
+    sent = dev.received
+    assert all(line.rsplit("*", 1)[1] == checksum(line.rsplit("*", 1)[0]) for line in sent)
+    assert "SPEED 928 928 928 928 928*" + checksum("SPEED 928 928 928 928 928") in sent
+    assert f"LIMIT 2 1008 1936*{checksum('LIMIT 2 1008 1936')}" in sent
+    arm.close()
+    arm.close()  # twice is fine
+    with pytest.raises(ArmConnectionError, match="closed"):
+        arm.positions()
+
+
+def test_no_reply_times_out(fake):
+    dev = fake(firmware_like)  # answers the connect sequence, then nothing to POS
+    arm = SerialArm(dev.port, timeout=0.2)
+    with pytest.raises(ArmTimeoutError, match="no reply to 'POS'"):
+        arm.positions()
+    assert isinstance(ArmTimeoutError("x"), TimeoutError)
+
+
+def test_garbled_and_unexpected_replies_are_protocol_errors(fake):
+    replies = {"POS": "OK POS 1472 1472 1472 1472 1472 MOVING=0 LEFT=0 WDT=0 F=9*00", "STOP": signed("PONG x")}
+    dev = fake(lambda line: firmware_like(line) or replies.get(line.rsplit("*", 1)[0]))
+    arm = SerialArm(dev.port, timeout=0.5)
+    with pytest.raises(ArmProtocolError, match="checksum"):
+        arm.positions()
+    with pytest.raises(ArmProtocolError, match="expected a reply starting 'OK STOP'"):
+        arm.stop()
+
+
+def test_firmware_err_replies_raise_firmware_errors(fake):
+    def respond(line):
+        body = line.rsplit("*", 1)[0]
+        if body.startswith("MOVE"):
+            return signed("ERR 3 joint 1 pulse 2000 outside 544..1900 us; nothing moved")
+        if body == "STOP":
+            return signed("ERR 1 unknown command; try HELP")
+        return firmware_like(line)
+
+    dev = fake(respond)
+    arm = SerialArm(dev.port)
+    with pytest.raises(FirmwareLimitError, match="ERR 3") as info:
+        arm.move_to([0.2, 0, 0, 0, 0])
+    assert isinstance(info.value, JointLimitError) and info.value.code == 3
+    with pytest.raises(FirmwareError, match="ERR 1"):
+        arm.stop()
+
+
+def test_a_firmware_restart_is_reported(fake):
+    def respond(line):
+        if line.startswith("POS"):
+            return "READY ARPA-ARM fw=1.0.0 joints=5 proto=1"
+        return firmware_like(line)
+
+    arm = SerialArm(fake(respond).port)
+    with pytest.raises(ArmConnectionError, match="restarted"):
+        arm.positions()
+
+
+def test_limits_wider_than_the_firmware_accepts_are_explained(fake):
+    def respond(line):
+        if line.startswith("LIMIT 2"):
+            return signed("ERR 6 limits must satisfy 1008 <= lo <= hi <= 1936 (the firmware's hard limits)")
+        return firmware_like(line)
+
+    wide = dataclasses.replace(ARM, joint_limits=np.radians([[-90, 90], [-60, 60], [-90, 90], [-90, 90], [-90, 90]]))
+    with pytest.raises(ArmConnectionError, match="python -m arpa.firmware config"):
+        SerialArm(fake(respond).port, arm=wide)
+
+
+def test_bad_commands_are_refused_before_anything_is_sent(fake):
+    dev = fake(firmware_like)
+    arm = SerialArm(dev.port)
+    n = len(dev.received)
+    with pytest.raises(JointLimitError):
+        arm.move_to([0, math.radians(50), 0, 0, 0])
+    with pytest.raises(ValueError):
+        arm.move_to([0, 0, 0])
+    with pytest.raises(ValueError):
+        arm.move_to([0, 0, 0, 0, float("nan")])
+    with pytest.raises(ValueError):
+        arm.move_to([0, 0, 0, 0, 0], duration=-1)
+    with pytest.raises(JointLimitError):
+        arm.move_pulses([1472, 2000, 1472, 1472, 1472])
+    assert len(dev.received) == n
+
+
+# --- against the real firmware in the simulator -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def sim():
+    if missing_tools():
+        pytest.skip(f"firmware tools missing: {missing_tools()}")
+    with simulated() as s:
+        yield s
+
+
+@pytest.fixture
+def arm(sim):
+    arm = SerialArm(sim.port)
+    arm.wait_until_still()
+    yield arm
+    arm.close()
+
+
+@pytest.mark.firmware
+def test_client_moves_and_queries_the_firmware(sim, arm):
+    start = arm.pulses()
+    q = np.array([0.5, -0.3, 0.8, -1.0, 0.2])
+    target = command_pulses(ARM, q)
+    planned = arm.move_to(q)
+    assert planned == pytest.approx(motion.move_duration_ms(start, target, [928] * 5) / 1000)
+    assert arm.is_moving()
+    t0 = sim.sim_time()
+    arm.wait_until_still(timeout=10)
+    assert sim.sim_time() - t0 == pytest.approx(planned, abs=0.1)
+    assert np.allclose(arm.positions(), q, atol=1 / 590)
+    assert np.array_equal(arm.pulses(), target)
+    assert np.array_equal(arm.limits_us(), np.round(ARM.pulse_limits_us()))
+    assert arm.home() > 0
+    arm.wait_until_still()
+    assert np.array_equal(arm.pulses(), [1472] * 5)
+
+
+@pytest.mark.firmware
+def test_stop_holds_and_wait_times_out_while_moving(sim, arm):
+    arm.move_to([1.2, 0, 0, 0, 0], duration=5.0)
+    with pytest.raises(ArmTimeoutError, match="still moving"):
+        arm.wait_until_still(timeout=0.1)
+    arm.stop()
+    held = arm.pulses()
+    assert not arm.is_moving()
+    sim.wait(0.2)
+    assert np.array_equal(arm.pulses(), held) and 1472 < held[0] < 2180
+    arm.home(duration=0.2)
+    arm.wait_until_still()
+
+
+@pytest.mark.firmware
+def test_out_of_limit_command_leaves_the_firmware_untouched(sim, arm):
+    before = arm.status()
+    with pytest.raises(JointLimitError):
+        arm.move_to([0, 1.0, 0, 0, 0])
+    after = arm.status()
+    assert np.array_equal(after.pulses, before.pulses) and not after.moving
+
+
+@pytest.mark.firmware
+def test_client_recovers_from_a_reopened_port(sim, arm):
+    arm.move_to([0.3, 0, 0, 0, 0])
+    arm.wait_until_still()
+    arm.close()
+    with pytest.raises(ArmConnectionError):
+        arm.is_moving()
+    arm.reconnect()
+    assert np.allclose(arm.positions()[0], 0.3, atol=1 / 590)
+    second = SerialArm(sim.port)  # a new client on the same port, as after a crash of the first
+    assert np.allclose(second.positions()[0], 0.3, atol=1 / 590)
+    second.home()
+    second.wait_until_still()
+    second.close()
+
+
+@pytest.mark.firmware
+def test_speeds_from_the_arm_model_reach_the_firmware(sim):
+    slow = dataclasses.replace(ARM, servos=tuple(dataclasses.replace(s, speed_deg_s=45) for s in ARM.servos))
+    arm = SerialArm(sim.port, arm=slow)
+    try:
+        assert list(arm.speeds_us_s()) == [464] * 5
+        assert arm.move_to([0.5, 0, 0, 0, 0]) == pytest.approx(math.ceil(295 * 1000 / 464) / 1000)
+        arm.wait_until_still()
+    finally:
+        arm.home()
+        arm.wait_until_still()
+        arm.close()
+
+
+@pytest.mark.firmware
+def test_client_watchdog_holds_the_arm_when_the_host_is_silent(sim):
+    arm = SerialArm(sim.port, watchdog=0.2)
+    try:
+        arm.move_to([1.0, 0, 0, 0, 0], duration=3.0)
+        sim.wait(0.5)
+        status = arm.status()
+        assert status.watchdog_tripped and not status.moving
+        assert 1472 < status.pulses[0] < 1472 + 591 * 0.3
+    finally:
+        arm.set_watchdog(None)
+        arm.home()
+        arm.wait_until_still()
+        arm.close()
