@@ -296,6 +296,63 @@ def map_coordinate_2018(desired, cv_min, cv_max, real_min, real_max):
     return real_min + desired_scaled * real_max
 
 
+ARUCO_DICTIONARY = "DICT_4X4_50"
+
+
+def _aruco_dictionary(name: str):
+    if not hasattr(cv2.aruco, name):
+        raise CalibrationError(f"unknown ArUco dictionary {name!r}; e.g. DICT_4X4_50, DICT_5X5_100")
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+
+
+def aruco_marker_image(marker_id: int, side_px: int = 400, dictionary: str = ARUCO_DICTIONARY) -> np.ndarray:
+    """A printable ArUco marker, grey uint8 (side_px, side_px), black border included (add white around it)."""
+    return cv2.aruco.generateImageMarker(_aruco_dictionary(dictionary), int(marker_id), int(side_px))
+
+
+def aruco_corners_xy(center_xy, side_m: float) -> np.ndarray:
+    """Table coordinates (4, 2) of a marker's corners in ArUco order (top-left, top-right, bottom-right,
+    bottom-left of the printed marker) when it lies with its top edge toward +y and right edge toward +x."""
+    cx, cy = center_xy
+    h = side_m / 2
+    return np.array([[cx - h, cy + h], [cx + h, cy + h], [cx + h, cy - h], [cx - h, cy - h]])
+
+
+def detect_aruco(image_bgr, dictionary: str = ARUCO_DICTIONARY) -> dict[int, np.ndarray]:
+    """{marker id: (4, 2) corner pixels, sub-pixel refined} of the ArUco markers in a BGR image."""
+    from arpa.vision import check_image
+
+    gray = cv2.cvtColor(check_image(image_bgr), cv2.COLOR_BGR2GRAY)
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    corners, ids, _ = cv2.aruco.ArucoDetector(_aruco_dictionary(dictionary), params).detectMarkers(gray)
+    return {} if ids is None else {int(i): c.reshape(4, 2).astype(float) for i, c in zip(ids.ravel(), corners)}
+
+
+def fit_aruco(image_bgr, layout: dict, side_m: float, K=None, dictionary: str = ARUCO_DICTIONARY,
+              ransac_px: float = 3.0) -> TableCalibration:
+    """One-shot calibration from printed ArUco markers lying flat on the table.
+
+    ``layout`` {marker id: (x, y) centre in metres}, every marker ``side_m`` wide (the black square) and
+    lying with its top edge toward the table's +y (see ``aruco_corners_xy``). Needs at least 2 of them in
+    view (8 corners; RANSAC drops a misread one).
+    """
+    if not side_m > 0:
+        raise CalibrationError(f"side_m must be the markers' width in metres (> 0), got {side_m}")
+    found = detect_aruco(image_bgr, dictionary)
+    used = sorted(set(found) & set(layout))
+    if len(used) < 2:
+        raise CalibrationError(
+            f"only ArUco markers {used} of the layout {sorted(layout)} were found (seen: {sorted(found)}); "
+            "need 2: are they in view, flat, lit, and printed from the same dictionary?"
+        )
+    pixels = np.concatenate([found[i] for i in used])
+    table = np.concatenate([aruco_corners_xy(layout[i], side_m) for i in used])
+    cal = fit_homography(pixels, table, K=K, ransac_px=ransac_px)
+    cal.meta["aruco_ids"] = used
+    return cal
+
+
 def camera_matrix(width: int, height: int, hfov_deg: float = 60.0) -> np.ndarray:
     """A pinhole K for an undistorted image with the given horizontal field of view, principal point centred.
 

@@ -11,10 +11,14 @@ Sets (``set`` in ground_truth.json):
   distractors  markers plus orange, pink and dark-red discs, PNG
   empty        no marker at all (with and without distractors), PNG
   calibration  a grid of markers at known table points, tilt 0..35 deg, for the calibration tests, PNG
+  aruco        four printed ArUco markers (50 mm, DICT_4X4_50) on the table, tilt 0..35 deg, PNG
 
 Ground truth per image: camera K and T_base_camera, light, post-processing, and for every disc its table
 xy (m), radius (m), kind and the pixel where the centre of its top face projects (``SimCamera.project``).
 A disc is only kept where the arm hides none of it (rendered with and without it, changed pixels counted).
+The twin cannot texture its table, so the ArUco markers are pasted on: each printed sheet is mapped into the
+image with the table plane's exact homography K [r1 r2 t] (4x supersampled), shaded like the table, and
+only over pixels that show the table (the arm stays in front).
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from arpa.sim import MARKER_RED, CameraConfig, Twin
+from arpa.calibration import aruco_corners_xy, aruco_marker_image
+from arpa.sim import MARKER_RED, TABLE_RGB, CameraConfig, Twin
 
 OUT = Path(__file__).resolve().parents[1] / "data" / "vision"
 SEED = 2026
@@ -126,6 +131,41 @@ class Scene:
                     distractors=[{k: v for k, v in d.items() if k != "id"} for d in self.discs if d["kind"] != "marker"])
 
 
+ARUCO_SIDE = 0.05  # metres, the black square
+ARUCO_LAYOUT = {0: (0.03, -0.15), 1: (0.30, -0.15), 2: (0.03, 0.15), 3: (0.30, 0.15)}
+
+
+def paste_aruco(image, camera, layout, side_m, table_z=0.0, paper=1.4, tex_px=280, ss=4):
+    """The image with printed ArUco sheets lying on the table (see the module docstring)."""
+    T = np.linalg.inv(camera.T_base_camera)
+    G = camera.K @ np.c_[T[:3, 0], T[:3, 1], T[:3, 2] * table_z + T[:3, 3]]  # table (x, y, 1) -> pixels
+    S = np.array([[ss, 0, (ss - 1) / 2], [0, ss, (ss - 1) / 2], [0, 0, 1.0]])  # pixels -> supersampled pixels
+    h, w = image.shape[:2]
+    ink = np.zeros((h, w)), np.zeros((h, w))  # darkness, coverage
+    for marker_id, (cx, cy) in layout.items():
+        sheet = np.ones((tex_px, tex_px))
+        m = int(round(tex_px / paper))
+        o = (tex_px - m) // 2
+        sheet[o:o + m, o:o + m] = aruco_marker_image(marker_id, m) / 255.0
+        pm = side_m * tex_px / m  # the sheet's side in metres
+        A = np.array([[pm / tex_px, 0, cx - pm / 2 + 0.5 * pm / tex_px], [0, -pm / tex_px, cy + pm / 2 - 0.5 * pm / tex_px],
+                      [0, 0, 1.0]])  # sheet pixels -> table; the sheet's top edge toward +y
+        H = S @ G @ A
+        big = (w * ss, h * ss)
+        dark = cv2.warpPerspective(1.0 - sheet, H, big, flags=cv2.INTER_LINEAR)
+        cover = cv2.warpPerspective(np.ones_like(sheet), H, big, flags=cv2.INTER_LINEAR)
+        ink[0][:] += cv2.resize(dark, (w, h), interpolation=cv2.INTER_AREA)
+        ink[1][:] += cv2.resize(cover, (w, h), interpolation=cv2.INTER_AREA)
+    dark, cover = np.clip(ink[0], 0, 1), np.clip(ink[1], 0, 1)
+    img = image.astype(float)
+    table = np.median(img[cover > 0.5], axis=0)  # the table's rendered colour (flat shading: one colour)
+    shows_table = np.all(np.abs(img - table) <= 10, axis=2)
+    white = np.minimum(255.0, table / np.array(TABLE_RGB[::-1]))  # white paper under the same light
+    paper_px = white * (1.0 - 0.95 * dark[..., None])
+    a = (cover * shows_table)[..., None]
+    return np.clip(img * (1 - a) + paper_px * a, 0, 255).round().astype(np.uint8)
+
+
 def postprocess(image, post, rng):
     """Camera effects in optical order: blur, then sensor noise (JPEG is applied when saving)."""
     img = image.astype(float)
@@ -195,6 +235,17 @@ def main():
             scene.try_add((float(xy[0]), float(xy[1])), MARKER_RADIUS, "marker", MARKER_RED, min_gap=0.005)
         records.append(scene.record(f"calibration_{i:02d}_tilt{tilt}", "calibration"))
         print(f"calibration tilt {tilt}: {len(records[-1]['markers'])} markers", file=sys.stderr)
+
+    for i, (tilt, yaw) in enumerate([(0, 0), (15, -10), (25, 20), (35, -5)]):
+        scene.set_camera(float(tilt), float(yaw), 0.6, (0.17, 0.0), "default")
+        scene.image = paste_aruco(scene.image, scene.twin.camera, ARUCO_LAYOUT, ARUCO_SIDE, scene.twin.table_z)
+        rec = scene.record(f"aruco_{i:02d}_tilt{tilt}", "aruco")
+        cam = scene.twin.camera
+        rec["aruco"] = [dict(id=k, center_xy=list(c), side_m=ARUCO_SIDE,
+                             corners_xy=aruco_corners_xy(c, ARUCO_SIDE).tolist(),
+                             corners_px=cam.project(np.c_[aruco_corners_xy(c, ARUCO_SIDE), np.zeros(4)]).tolist())
+                        for k, c in ARUCO_LAYOUT.items()]
+        records.append(rec)
 
     truth = dict(generator="scripts/make_vision_data.py", seed=SEED, marker_rgb=list(MARKER_RED),
                  distractor_rgb=DISTRACTORS, lights=LIGHTS, images=records)

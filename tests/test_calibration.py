@@ -7,8 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from arpa.calibration import (CalibrationError, TableCalibration, camera_matrix, fit_homography, fit_three_point,
-                              look_at_pose, map_coordinate_2018, project)
+from arpa.calibration import (CalibrationError, TableCalibration, aruco_marker_image, camera_matrix, detect_aruco,
+                              fit_aruco, fit_homography, fit_three_point, look_at_pose, map_coordinate_2018, project)
 from arpa.vision import detect_markers
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -206,3 +206,38 @@ def test_homography_on_shipped_images_is_within_1_mm(rec):
     # the camera the calibration implies is where the twin put it
     T = np.array(rec["T_base_camera"])
     assert np.linalg.norm(cal.camera_position() - T[:3, 3]) < 0.01
+
+
+@pytest.mark.parametrize("rec", [r for r in json.loads((DATA / "ground_truth.json").read_text())["images"]
+                                 if r["set"] == "aruco"], ids=lambda r: r["file"])
+def test_aruco_one_shot_calibration_on_shipped_images(rec):
+    img = cv2.imread(str(DATA / rec["file"]))
+    found = detect_aruco(img)
+    for a in rec["aruco"]:
+        if a["id"] in found:
+            assert np.abs(found[a["id"]] - np.array(a["corners_px"])).max() < 0.6  # corners, sub-pixel
+    assert len(found) >= 3  # the arm may hide one
+    layout = {a["id"]: a["center_xy"] for a in rec["aruco"]}
+    cal = fit_aruco(img, layout, side_m=rec["aruco"][0]["side_m"], K=np.array(rec["K"]))
+    T = np.array(rec["T_base_camera"])
+    gx, gy = np.meshgrid(np.linspace(0.03, 0.3, 10), np.linspace(-0.15, 0.15, 10))
+    grid = np.c_[gx.ravel(), gy.ravel()]
+    px = project(np.array(rec["K"]), T, np.c_[grid, np.zeros(len(grid))])
+    err = 1000 * np.linalg.norm(cal.to_table(px) - grid, axis=1)
+    assert np.sqrt(np.mean(err**2)) <= 1.0
+    assert np.linalg.norm(cal.camera_position() - T[:3, 3]) < 0.005
+
+
+def test_aruco_bad_input():
+    blank = np.full((480, 640, 3), 200, np.uint8)
+    with pytest.raises(CalibrationError, match="only ArUco markers"):
+        fit_aruco(blank, {0: (0, 0), 1: (0.1, 0)}, side_m=0.05)
+    with pytest.raises(CalibrationError, match="side_m"):
+        fit_aruco(blank, {0: (0, 0)}, side_m=0)
+    with pytest.raises(CalibrationError, match="unknown ArUco dictionary"):
+        aruco_marker_image(0, dictionary="DICT_NOPE")
+    sheet = np.full((300, 300), 255, np.uint8)
+    sheet[50:250, 50:250] = aruco_marker_image(7, 200)
+    assert list(detect_aruco(cv2.cvtColor(sheet, cv2.COLOR_GRAY2BGR))) == [7]
+    with pytest.raises(CalibrationError, match=r"\[7\]"):  # the marker seen is not in the layout
+        fit_aruco(cv2.cvtColor(sheet, cv2.COLOR_GRAY2BGR), {0: (0, 0), 1: (0.1, 0)}, side_m=0.05)

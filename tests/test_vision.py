@@ -179,7 +179,7 @@ def shipped():
 
 def test_data_set_is_complete_and_small():
     sets = {r["set"] for r in TRUTH["images"]}
-    assert sets == {"clean", "light", "noise", "blur", "jpeg", "distractors", "empty", "calibration"}
+    assert sets == {"clean", "light", "noise", "blur", "jpeg", "distractors", "empty", "calibration", "aruco"}
     files = [p for p in DATA.iterdir() if p.is_file()]
     assert {r["file"] for r in TRUTH["images"]} | {"ground_truth.json", "README.md"} >= {p.name for p in files}
     assert sum(p.stat().st_size for p in files) < 4e6
