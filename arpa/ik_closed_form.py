@@ -27,11 +27,11 @@ Choosing the free angles (the rule ``arpa.ik.solve`` uses):
   limits form a union of intervals, found exactly. The default takes the middle of the widest interval
   (the posture that stays farthest from the limits); with a seed, the interval middle closest to the seed.
 * Pointer pitch (when not given): straight down (-pi/2) if its widest hand interval is at least
-  ``COMFORT_HAND_RANGE`` wide, otherwise the steepest pitch on a 2 deg grid whose hand interval is that
-  wide, otherwise the pitch with the widest hand interval (a finer 0.25 deg grid if the 2 deg grid finds
-  none). Straight down is preferred because the table controller touches markers on the table from above:
-  a vertical pointer meets the marker at the same spot whatever the small height error, and keeps the
-  links clear of the table.
+  ``COMFORT_HAND_RANGE`` wide, otherwise the steepest pitch whose hand interval is that wide, otherwise
+  the pitch with the widest hand interval (found on a 6 deg grid refined to 0.5 deg; 0.25 deg near the
+  edge of the workspace). Straight down is preferred because the table controller touches markers on
+  the table from above: a vertical pointer meets the marker at the same spot whatever the small height
+  error, and keeps the links clear of the table.
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ DOWN = -math.pi / 2
 COMFORT_HAND_RANGE = math.radians(2.0)  # hand-angle interval this wide leaves ~1 deg to the nearest limit
 COARSE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 6.0))
 REFINE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.5))
-FINE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 0.25))  # only when the coarse grid finds nothing
+EDGE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.25))  # only when the coarse grid finds nothing
+NEAR_MISS = math.radians(15.0)
 _ANGLE_TOL = 1e-9  # rad: a joint this close to its limit counts as inside (the limits are checked to 1e-12 after)
 
 
@@ -357,17 +358,24 @@ def _rule(pitches, w):
 
 
 def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
-    """Pointer pitch for targets idx: 6 deg grid, then 0.5 deg around its pick (0.25 deg grid if it finds nothing)."""
+    """Pointer pitch for targets idx: a 6 deg grid, then 0.5 deg steps around its pick. When the grid finds
+    nothing but comes within NEAR_MISS of the limits, 0.25 deg steps around its nearest miss (a target at
+    the edge of the workspace can be reachable over a pitch range narrower than the grid step)."""
     rows = np.arange(idx.size)
     coarse = np.broadcast_to(COARSE_PITCH_GRID, (idx.size, COARSE_PITCH_GRID.size))
-    w = _pick(pa, q1, R, H, sigma, coarse, seeds)[0]
+    w, _, _, worst, worst_q = _pick(pa, q1, R, H, sigma, coarse, seeds)
+    _keep_least_violation(out, idx, worst, worst_q)
     best = _rule(coarse, w)
     found = w[rows, best] > 0
-    passes = [(np.flatnonzero(found), coarse[rows, best][found][:, None] + REFINE_OFFSETS),
-              (np.flatnonzero(~found), np.broadcast_to(FINE_PITCH_GRID, (int((~found).sum()), FINE_PITCH_GRID.size)))]
-    for sub, pitches in passes:
+    near = ~found & (np.min(worst, axis=1) < NEAR_MISS)
+    closest = coarse[rows, np.argmin(worst, axis=1)]
+    passes = [(found, coarse[rows, best][:, None] + REFINE_OFFSETS),
+              (near, closest[:, None] + EDGE_OFFSETS)]
+    for sel, grids in passes:
+        sub = np.flatnonzero(sel)
         if sub.size == 0:
             continue
+        pitches = grids[sub]
         w, q, hand, worst, worst_q = _pick(pa, q1[sub], R[sub], H[sub], sigma[sub], pitches,
                                            None if seeds is None else seeds[sub])
         r = np.arange(sub.size)
@@ -381,11 +389,17 @@ def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
         out.hand_pitch[chosen] = hand[r, b][better]
         out.hand_range[chosen] = bw[better]
         out.ok[chosen] = True
-        wi = np.argmin(worst, axis=1)
-        wv = worst[r, wi]
-        lower = wv < out.worst[tgt]
-        out.worst[tgt[lower]] = wv[lower]
-        out.worst_q[tgt[lower]] = worst_q[r, wi][lower]
+        _keep_least_violation(out, tgt, worst, worst_q)
+
+
+def _keep_least_violation(out: Choice, tgt, worst, worst_q):
+    """Remember, per target, the candidate closest to the limits (for the 'needs ... limit ...' message)."""
+    r = np.arange(tgt.size)
+    wi = np.argmin(worst, axis=1)
+    wv = worst[r, wi]
+    lower = wv < out.worst[tgt]
+    out.worst[tgt[lower]] = wv[lower]
+    out.worst_q[tgt[lower]] = worst_q[r, wi][lower]
 
 
 def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
