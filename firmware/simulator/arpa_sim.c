@@ -135,12 +135,12 @@ static avr_cycle_count_t poll_host(avr_t *a, avr_cycle_count_t when, void *param
 				stop_requested = 1;
 			}
 		}
-		if (realtime) {
-			double ahead = (double)a->cycle / CPU_HZ - elapsed_wall_s();
-			if (ahead > 0.001) {
-				struct timespec ts = {(time_t)ahead, (long)((ahead - (time_t)ahead) * 1e9)};
-				nanosleep(&ts, NULL);
-			}
+	}
+	if (realtime && poll_count % 20 == 0) { /* every simulated ms: wait for the wall clock */
+		double ahead = (double)a->cycle / CPU_HZ - elapsed_wall_s();
+		if (ahead > 0.0002) {
+			struct timespec ts = {(time_t)ahead, (long)((ahead - (time_t)ahead) * 1e9)};
+			nanosleep(&ts, NULL);
 		}
 	}
 	return when + (avr_cycle_count_t)(CPU_HZ / 1000000UL * POLL_US);
