@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from arpa.calibration import detect_aruco
 from arpa.vision import detect_2018, detect_markers, synthetic_frame
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -31,7 +32,7 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def ms_per_frame(detect, frames, repeats=5, min_time=0.3) -> float:
+def ms_per_frame(detect, frames, repeats=9, min_time=0.2) -> float:
     """Best-of-`repeats` mean time per frame in ms (each repeat loops over the frames for >= min_time s)."""
     best = float("inf")
     for _ in range(repeats):
@@ -51,6 +52,8 @@ def accuracy(truth):
     """Per set: (markers, median centroid error px, missed, false) for ours; (images, median error, wrong) for 2018."""
     rows = {}
     for rec in truth["images"]:
+        if rec["set"] == "aruco":
+            continue
         img = cv2.imread(str(DATA / rec["file"]))
         t = np.array([m["pixel"] for m in rec["markers"]]).reshape(-1, 2)
         r = rows.setdefault(rec["set"], dict(n=0, err=[], missed=0, false=0, images=0, err18=[], wrong18=0))
@@ -78,20 +81,25 @@ def accuracy(truth):
 def main():
     cv2.setNumThreads(1)
     print(f"date {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {cpu_model()}, nproc {os.cpu_count()}, "
-          f"OpenCV {cv2.__version__}, numpy {np.__version__}, cv2.setNumThreads(1)")
+          f"OpenCV {cv2.__version__}, numpy {np.__version__}, cv2.setNumThreads(1), "
+          f"load average {os.getloadavg()[0]:.2f}; times are the best of 9 runs")
     truth = json.loads((DATA / "ground_truth.json").read_text())
-    shipped = [cv2.imread(str(DATA / r["file"])) for r in truth["images"] if r["set"] != "calibration"]
+    shipped = [cv2.imread(str(DATA / r["file"])) for r in truth["images"] if r["set"] not in ("calibration", "aruco")]
     rng = np.random.default_rng(0)
     sets = {
         "synthetic: gradient, noise sigma 6, one 12 px disc": [synthetic_frame([(320.3, 240.7)], radius=12, seed=s)
                                                               for s in range(8)],
-        f"shipped twin images ({len(shipped)}, calibration grids excluded)": shipped,
+        f"shipped twin images ({len(shipped)}, calibration and ArUco sets excluded)": shipped,
         "harsh: uniform colour noise, no marker": [rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(4)],
     }
-    print(f"\n{'frames':58s} {'this detector':>20s} {'2018 pipeline':>20s}")
+    print(f"\n{'frames':62s} {'this detector':>20s} {'2018 pipeline':>20s}")
     for name, frames in sets.items():
         ours, old = ms_per_frame(detect_markers, frames), ms_per_frame(detect_2018, frames)
-        print(f"{name:58s} {ours:7.3f} ms {1000 / ours:6.0f} fps {old:7.3f} ms {1000 / old:6.0f} fps")
+        print(f"{name:62s} {ours:7.3f} ms {1000 / ours:6.0f} fps {old:7.3f} ms {1000 / old:6.0f} fps")
+
+    aruco = [cv2.imread(str(DATA / r["file"])) for r in truth["images"] if r["set"] == "aruco"]
+    t = ms_per_frame(detect_aruco, aruco)
+    print(f"{'ArUco detect_aruco (4 markers, sub-pixel corners)':62s} {t:7.3f} ms {1000 / t:6.0f} fps")
 
     print(f"\naccuracy on data/vision (match radius 3 px)\n{'set':12s} {'markers':>7s} | {'this: median px':>15s} "
           f"{'missed':>6s} {'false':>5s} | {'2018: median px':>15s} {'wrong/none':>10s} of images")
