@@ -134,6 +134,9 @@ class TableCalibration:
                 "a height correction needs the camera matrix K and a homography calibration: pass K to "
                 "fit_homography (TwinCamera.K, or camera_matrix(width, height, hfov_deg) for a webcam)"
             )
+        camera_z = self.camera_position()[2]
+        if height >= camera_z:
+            raise CalibrationError(f"height {height} m is not below the camera ({camera_z:.3f} m above the table)")
         G, r3 = self._plane_homography()
         # A point (x, y, h) projects to G [x, y, 1] + h K r3, so the plane z = h has G_h = G + h K r3 e3^T.
         G_h = G.copy()

@@ -43,7 +43,7 @@ class DetectorSettings:
     open_kernel: int = 5  # diameter of the elliptical opening kernel (0 or 1: no opening)
     min_area: float = 30.0  # pixels, after opening
     max_area: float = math.inf  # pixels; the marker's expected area, if known, rejects bigger red things
-    min_circularity: float = 0.5  # 4 pi A / P^2: 1 for a disc, ~0.8 for a disc seen at 35 deg, low for a stripe
+    min_circularity: float = 0.5  # see Marker.circularity: ~0.9 for a disc, ~0.8 at 35 deg tilt, < 0.3 for a stripe
 
     def __post_init__(self):
         if not 0 <= self.hue_low_max < self.hue_high_min <= 180:
@@ -63,7 +63,12 @@ DEFAULT_SETTINGS = DetectorSettings()
 
 @dataclass(frozen=True)
 class Marker:
-    """One red blob. ``center`` (x, y) and ``bbox`` (x, y, w, h) in pixels, ``area`` in pixels."""
+    """One red blob. ``center`` (x, y) and ``bbox`` (x, y, w, h) in pixels, ``area`` in pixels (a count).
+
+    ``circularity`` = 4 pi A / (P + pi)^2 with P the length of the outline through the edge pixels' centres
+    (+ pi makes up for the half pixel it cuts off all round): 1 for an ideal disc, about 0.85..0.95 for
+    a digitised one, about 0.2 for a 100 x 7 px stripe.
+    """
 
     center: tuple[float, float]
     area: float

@@ -82,6 +82,8 @@ def test_height_needs_K_and_a_homography():
         three.to_table([[320, 240]], height=0.02)
     with pytest.raises(CalibrationError, match="finite"):
         fit_homography(px_of(T, RIG), RIG, K=K).to_table([[320, 240]], height=float("nan"))
+    with pytest.raises(CalibrationError, match="not below the camera"):
+        fit_homography(px_of(T, RIG), RIG, K=K).to_table([[320, 240]], height=0.7)
 
 
 def test_three_point_reproduces_2018_numbers_on_a_straight_down_camera():
