@@ -50,11 +50,12 @@ class Webcam(FrameSource):
 
     Draining: ``grab()`` returns at once while old frames are queued and waits for the sensor when the
     queue is empty, so frames are grabbed until one grab takes longer than ``fresh_wait_s`` (or
-    ``max_drain`` grabs), and that last frame is decoded.
+    ``max_drain`` grabs), and that last frame is decoded. On opening, frames are read and dropped for
+    ``warmup_s`` seconds while automatic exposure and focus settle (2018 dropped 50 frames).
     """
 
     def __init__(self, index: int = 0, width: int | None = None, height: int | None = None,
-                 max_drain: int = 8, fresh_wait_s: float = 0.005, K=None):
+                 max_drain: int = 8, fresh_wait_s: float = 0.005, warmup_s: float = 1.0, K=None):
         self.index = index
         self.max_drain = max_drain
         self.fresh_wait_s = fresh_wait_s
@@ -73,6 +74,9 @@ class Webcam(FrameSource):
             self._cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
         if height:
             self._cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
+        t_end = time.monotonic() + warmup_s
+        while time.monotonic() < t_end:
+            self.read()
 
     def read(self) -> np.ndarray:
         if self._cap is None:
@@ -162,3 +166,29 @@ class TwinCamera(FrameSource):
 
     def close(self) -> None:
         self._closed = True
+
+
+def main(argv=None):
+    """Check a webcam: ``python -m arpa.camera [index]`` reads 60 frames, prints frame rate and markers."""
+    import sys
+
+    from arpa.vision import detect_markers
+
+    index = int((argv or sys.argv[1:] or ["0"])[0])
+    try:
+        cam = Webcam(index)
+    except CameraError as e:
+        print(e)
+        return 1
+    with cam:
+        t0, seen = time.perf_counter(), 0
+        for _ in range(60):
+            frame = cam.read()
+            seen += bool(detect_markers(frame))
+        dt = time.perf_counter() - t0
+    print(f"camera {index}: {frame.shape[1]}x{frame.shape[0]}, {60 / dt:.1f} frames/s, a red marker in {seen} of 60")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -101,7 +101,7 @@ class FakeCapture:
 
 def test_webcam_returns_a_fresh_frame_not_a_buffered_one(monkeypatch):
     monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
-    with Webcam(0) as cam:
+    with Webcam(0, warmup_s=0) as cam:
         first = int(cam.read()[0, 0, 0])
         assert first == 4  # frames 0..3 were stale and skipped
         assert int(cam.read()[0, 0, 0]) == 5
@@ -118,9 +118,32 @@ def test_webcam_that_does_not_open_gives_a_clear_error(monkeypatch):
         Webcam(3)
 
 
+def test_webcam_warms_up_then_reads(monkeypatch):
+    monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
+    t0 = time.monotonic()
+    with Webcam(0, warmup_s=0.1) as cam:
+        assert time.monotonic() - t0 >= 0.1
+        warm = int(cam.read()[0, 0, 0])
+    assert warm >= 8  # the stale frames and a few fresh ones were dropped while exposure settles
+
+
+def test_webcam_check_command(monkeypatch, capsys):
+    monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
+    monkeypatch.setattr(camera, "Webcam", lambda index: Webcam(index, warmup_s=0))
+    assert camera.main(["2"]) == 0
+    assert "camera 2: 8x6" in capsys.readouterr().out
+
+    class Closed(FakeCapture):
+        opened = False
+
+    monkeypatch.setattr(camera.cv2, "VideoCapture", Closed)
+    assert camera.main(["2"]) == 1
+    assert "no camera could be opened at index 2" in capsys.readouterr().out
+
+
 def test_webcam_read_after_close(monkeypatch):
     monkeypatch.setattr(camera.cv2, "VideoCapture", FakeCapture)
-    cam = Webcam(0)
+    cam = Webcam(0, warmup_s=0)
     cam.close()
     cam.close()  # twice is fine
     with pytest.raises(CameraError, match="closed"):
