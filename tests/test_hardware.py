@@ -22,6 +22,7 @@ from arpa.hardware import (
     FirmwareLimitError,
     SerialArm,
     checksum,
+    fit_servo_calibration,
 )
 from arpa.model import load_arm
 
@@ -30,6 +31,18 @@ needs_firmware = [
     pytest.mark.firmware,
     pytest.mark.skipif(bool(missing_tools()), reason=f"firmware tools missing: {missing_tools()}"),
 ]
+
+
+def test_fit_servo_calibration_recovers_centre_and_direction():
+    rng = np.random.default_rng(3)
+    q = np.radians([-60, -30, 0, 30, 60])
+    pulses = 1500 - 600 * q + rng.normal(0, 2, q.size)  # a servo mounted the other way round
+    fit = fit_servo_calibration(pulses, q)
+    assert fit["direction"] == -1
+    assert fit["center_us"] == pytest.approx(1500, abs=3) and fit["us_per_rad"] == pytest.approx(600, rel=0.01)
+    assert fit["rms_us"] < 4
+    with pytest.raises(ValueError, match="3\\+ distinct angles"):
+        fit_servo_calibration([1400, 1500], [0.1, 0.2])
 
 
 # --- scripted fake devices ------------------------------------------------------------------------
