@@ -6,7 +6,8 @@ table (base frame, table at z = 0, metres).
 
 The return home keeps 2018's torque-aware order by default (``home_rule="2018"``): when the shoulder leans
 more than 20 deg forward or 30 deg back, first fold the wrist, then the elbow, to 90 deg against the lean, then
-straighten the wrist, then bring shoulder and elbow up together, and last the pointer and the base. The
+straighten the wrist, then bring shoulder, elbow, pointer and base home together (2018 sent those four commands
+with no delay between them); with a smaller lean everything goes home at once. The
 folded arm has its weight close to the shoulder axis, so the shoulder servo never lifts the stretched-out
 arm (the 2018 shoulder servo weakened and one servo died). ``home_rule="direct"`` moves every joint at once.
 """
@@ -54,28 +55,31 @@ def plan_touch(
     touch_height: float = 0.002,
     approach_height: float = 0.04,
     joint_clearance: float = 0.02,
-    solver=None,
 ) -> TouchPlan:
     """IK for touching table point (x, y) m from above: an approach pose approach_height over it, then down.
 
     Refuses (ok=False, with the reason) when either pose is out of reach or a move would bring a joint within
     joint_clearance of the table or the tip below the touch height.
     """
-    if solver is None:
-        from arpa.ik import solve as solver
+    from arpa.ik import solve, solve_many
+
     xy = np.asarray(table_xy, dtype=float)
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise ValueError(f"table_xy must be two finite numbers (metres), got {table_xy!r}")
     target = np.array([xy[0], xy[1], touch_height])
-    touch = solver(model, target, pitch=None, q_seed=q_now)
+    touch = solve(model, target, pitch=None, q_seed=q_now)
     if not touch.ok:
         return TouchPlan(False, f"target ({xy[0]:.3f}, {xy[1]:.3f}) m: {touch.reason}", target)
     above = target + [0.0, 0.0, approach_height]
-    approach = solver(model, above, pitch=touch.pitch, q_seed=touch.q)
-    if not approach.ok:
-        approach = solver(model, above, pitch=None, q_seed=touch.q)
+    approach = solve(model, above, pitch=None, q_seed=touch.q)
     if not approach.ok:
         return TouchPlan(False, f"no approach pose {approach_height * 1000:.0f} mm above the target: {approach.reason}", target)
+    # Descend at the approach's pitch when the touch point allows it (the pointer then goes straight down);
+    # solve_many answers that quickly, without the best-effort search of a failing solve().
+    if solve_many(model, target[None], pitch=approach.pitch)[1][0]:
+        same_pitch = solve(model, target, pitch=approach.pitch, q_seed=approach.q)
+        if same_pitch.ok:
+            touch = same_pitch
     plan = TouchPlan(True, "", target, approach.q, touch.q, touch.pitch)
     for label, a, b, tip_floor in (
         ("travel to the approach pose", q_now, approach.q, touch_height + approach_height / 2),
@@ -106,10 +110,5 @@ def return_home_waypoints(model: ArmModel, q_now, home_rule: str = "2018") -> li
             lo, hi = model.joint_limits[joint]
             q[joint] = min(max(value, lo), hi)
             steps.append(q.copy())
-        q[[SHOULDER, ELBOW]] = home[[SHOULDER, ELBOW]]
-        steps.append(q.copy())
-    else:
-        q[[SHOULDER, ELBOW, WRIST]] = home[[SHOULDER, ELBOW, WRIST]]
-        steps.append(q.copy())
-    steps.append(home.copy())
+    steps.append(home.copy())  # 2018 sent shoulder, elbow, pointer and base home with no delay: together
     return steps

@@ -18,12 +18,11 @@ def changed(a, b):
 def test_forward_lean_folds_wrist_then_elbow_against_the_lean_then_straightens():
     q = np.array([0.4, math.radians(35), 0.8, 0.6, -0.3])
     steps = return_home_waypoints(ARM, q)
-    assert len(steps) == 5
+    assert len(steps) == 4
     assert changed(q, steps[0]) == [3] and steps[0][3] == pytest.approx(-math.pi / 2)
     assert changed(steps[0], steps[1]) == [2] and steps[1][2] == pytest.approx(-math.pi / 2)
     assert changed(steps[1], steps[2]) == [3] and steps[2][3] == 0
-    assert changed(steps[2], steps[3]) == [1, 2]
-    assert changed(steps[3], steps[4]) == [0, 4]
+    assert changed(steps[2], steps[3]) == [0, 1, 2, 4]
     np.testing.assert_array_equal(steps[-1], ARM.home)
     assert all(ARM.within_limits(s) for s in steps)
 
@@ -34,16 +33,15 @@ def test_backward_lean_folds_the_other_way():
 
 
 @pytest.mark.parametrize("shoulder_deg", [19.0, 0.0, -29.0])
-def test_small_lean_brings_the_middle_joints_up_together(shoulder_deg):
-    q = [0.3, math.radians(shoulder_deg), 0.5, 0.4, 0.2]
-    steps = return_home_waypoints(ARM, q)
-    assert len(steps) == 2
-    assert set(changed(q, steps[0])) <= {1, 2, 3} and np.all(steps[0][1:4] == 0)
+def test_small_lean_goes_home_in_one_move(shoulder_deg):
+    steps = return_home_waypoints(ARM, [0.3, math.radians(shoulder_deg), 0.5, 0.4, 0.2])
+    assert len(steps) == 1
+    np.testing.assert_array_equal(steps[0], ARM.home)
 
 
 def test_direct_rule_and_bad_rule():
     steps = return_home_waypoints(ARM, [0.3, 0.6, 0.5, 0.4, 0.2], home_rule="direct")
-    assert len(steps) == 2
+    assert len(steps) == 1
     with pytest.raises(ValueError, match="home_rule must be"):
         return_home_waypoints(ARM, ARM.home, home_rule="fast")
 
