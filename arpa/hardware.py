@@ -14,6 +14,7 @@ JointLimitError (from command_pulses, or a FirmwareError for ERR 3) for an angle
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -101,7 +102,11 @@ class SerialArm(ArmInterface):
 
     port: device path; arm: ArmModel, arm name or None (default arm); timeout: seconds to wait for each
     reply; boot_timeout: seconds to wait for the firmware after opening (a real Mega resets then and
-    needs 1-2 s); watchdog: seconds of host silence after which the firmware holds the arm (None = off).
+    needs 1-2 s); watchdog: seconds of host silence after which the firmware holds the arm (None = off;
+    when on, a program that sleeps longer than that between commands will see the arm stop).
+
+    A real Mega resets when its port is opened, and its servos then go to the home pose at full speed:
+    open the port with the arm near home, or disable the auto-reset (firmware/README.md).
     """
 
     def __init__(
@@ -122,6 +127,7 @@ class SerialArm(ArmInterface):
         self.banner = ""
         self._ser: serial.Serial | None = None
         self._rx = b""
+        self._lock = threading.RLock()  # one command in flight, even with several threads
         self.last_move_frame: int | None = None  # firmware frame number where the last move starts
         self._connect()
 
@@ -241,6 +247,10 @@ class SerialArm(ArmInterface):
 
         expect: how the reply must start (e.g. "OK POS"); ERR replies raise FirmwareError.
         """
+        with self._lock:
+            return self._exchange(command, expect)
+
+    def _exchange(self, command: str, expect: str) -> str:
         self._write(f"{command}*{checksum(command)}")
         deadline = time.monotonic() + self.timeout
         while True:

@@ -3,6 +3,8 @@
 Every check reads the servo pulse log the simulator records with simulated timestamps.
 """
 
+import subprocess
+
 import numpy as np
 import pytest
 import serial
@@ -68,10 +70,16 @@ def settle(sim, link, seconds=0.1):
     sim.wait(seconds)
 
 
-def test_build_gives_elf_and_hex():
+def test_build_gives_elf_and_hex_that_fit_the_mega():
     elf = build()
-    assert elf.is_file() and elf.with_suffix(".hex").is_file()
-    assert elf.with_suffix(".hex").read_text().startswith(":")
+    assert elf.is_file() and elf.with_suffix(".hex").read_text().startswith(":")
+    sizes = {}
+    for line in subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True, check=True).stdout.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[1].isdigit():
+            sizes[parts[0]] = int(parts[1])
+    assert sizes[".text"] + sizes[".data"] < 253_952  # flash left by the Mega's bootloader
+    assert sizes[".data"] + sizes[".bss"] < 4096  # half the 8 KB RAM: the rest is stack and margin
 
 
 def test_power_up_pulses_are_the_home_pose(sim):
