@@ -240,5 +240,5 @@ def _write_replay(model, twin, marker_xy, out_dir: Path):
 
     traj = twin.trajectory
     path = out_dir / "replay.html"
-    replay_html(model, traj.t, traj.q, markers=marker_xy, path=path)
+    replay_html(model, traj.t, traj.q, markers=marker_xy, path=path, camera=twin.camera)
     return path
