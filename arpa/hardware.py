@@ -372,3 +372,45 @@ class SerialArm(ArmInterface):
 
     def now(self) -> float:
         return time.monotonic()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m arpa.hardware [PORT]`: connect (to the simulator without PORT), report, nod the base."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m arpa.hardware", description=main.__doc__)
+    parser.add_argument("port", nargs="?", help="serial port of the Mega, e.g. /dev/ttyACM0 (default: simulator)")
+    parser.add_argument("--arm", default=None, help="arm name in data/arms/ (default: $ARPA_ARM or arpa2018)")
+    args = parser.parse_args(argv)
+    try:
+        return _report(args)
+    except ArmError as exc:
+        print(f"{type(exc).__name__}: {exc}")
+        return 1
+
+
+def _report(args) -> int:
+    import contextlib
+
+    with contextlib.ExitStack() as stack:
+        port = args.port
+        if port is None:
+            from arpa.firmware import simulated
+
+            port = stack.enter_context(simulated(args.arm)).port
+        arm = stack.enter_context(SerialArm(port, arm=args.arm))
+        print(f"{port}: {arm.banner}")
+        print("pulse limits (us):", arm.limits_us().tolist())
+        print("speed limits (us/s):", arm.speeds_us_s().tolist())
+        print("joint angles (deg):", np.round(np.degrees(arm.positions()), 1).tolist())
+        for q_base in (0.2, 0.0):
+            q = np.array(arm.model.home, dtype=float)
+            q[0] = q_base
+            took = arm.move_to(q)
+            arm.wait_until_still(timeout=took + 5)
+            print(f"base to {math.degrees(q_base):.0f} deg in {took:.2f} s:", arm.pulses().tolist(), "us")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
