@@ -356,6 +356,63 @@ def fit_aruco(image_bgr, layout: dict, side_m: float, K=None, dictionary: str = 
     return cal
 
 
+def rig_sheet(reference_xy: dict, x_start: float = 0.03, size=(0.297, 0.210), aruco_side_m: float = 0.04,
+              dpi: int = 150):
+    """A printable sheet that puts the table frame on paper: (grey uint8 image, ArUco layout, sheet_to_table).
+
+    The sheet (``size`` = length along table x, width along y, metres; default A4) lies with its near
+    edge ``x_start`` m in front of the arm's base axis, centred on y = 0, the printed "x" arrow pointing
+    away from the arm. It carries a cross at each ``reference_xy`` point (for ``run_calibration``) and an
+    ArUco marker in each corner (layout {id: centre xy} for ``fit_aruco``). Print at 100 % scale and
+    check the scale bar with a ruler. ``sheet_to_table`` (3x3) maps sheet pixels to table metres.
+    """
+    length, width = size
+    ppm = dpi / 0.0254  # pixels per metre
+    rows, cols = int(round(length * ppm)), int(round(width * ppm))
+    img = np.full((rows, cols), 255, np.uint8)
+    # pixel (col, row) centre <-> table (x, y): x grows up the page, y to the left
+    A = np.array([[0, -1 / ppm, x_start + length - 0.5 / ppm], [-1 / ppm, 0, width / 2 - 0.5 / ppm], [0, 0, 1.0]])
+    to_px = np.linalg.inv(A)
+
+    def px(xy):
+        q = to_px @ np.array([xy[0], xy[1], 1.0])
+        return int(round(q[0])), int(round(q[1]))
+
+    side = int(round(aruco_side_m * ppm))
+    margin = 0.012 + aruco_side_m / 2
+    layout = {}
+    for k, (fx, fy) in enumerate([(0, 1), (0, -1), (1, 1), (1, -1)]):
+        layout[k] = (x_start + margin if fx == 0 else x_start + length - margin, fy * (width / 2 - margin))
+    for name, xy in reference_xy.items():
+        u, v = px(xy)
+        r = int(0.008 * ppm)
+        if not (r <= u < cols - r and r <= v < rows - r) or any(
+                max(abs(xy[0] - c[0]), abs(xy[1] - c[1])) < aruco_side_m / 2 + 0.01 for c in layout.values()):
+            raise CalibrationError(f"reference point {name} {tuple(xy)} is off the sheet or on an ArUco marker")
+        cv2.line(img, (u - r, v), (u + r, v), 0, 1)
+        cv2.line(img, (u, v - r), (u, v + r), 0, 1)
+        cv2.circle(img, (u, v), int(0.0075 * ppm), 0, 1, cv2.LINE_AA)
+        label, scale = f"{name} ({xy[0]:.3f}, {xy[1]:.3f})", dpi / 400
+        (tw, _), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+        org = (u + r + 4, v - 4) if u + r + 4 + tw < cols else (u - r - 4 - tw, v - 4)
+        cv2.putText(img, label, org, cv2.FONT_HERSHEY_SIMPLEX, scale, 0, 1, cv2.LINE_AA)
+    base = px((x_start + 0.045, 0.0))
+    cv2.arrowedLine(img, base, px((x_start + 0.08, 0.0)), 0, 2, tipLength=0.15)
+    cv2.putText(img, "x", px((x_start + 0.085, -0.003)), cv2.FONT_HERSHEY_SIMPLEX, dpi / 200, 0, 2)
+    cv2.arrowedLine(img, base, px((x_start + 0.045, 0.035)), 0, 2, tipLength=0.15)
+    cv2.putText(img, "y", px((x_start + 0.04, 0.045)), cv2.FONT_HERSHEY_SIMPLEX, dpi / 200, 0, 2)
+    bar0, bar1 = px((x_start + 0.01, 0.05)), px((x_start + 0.01, -0.05))
+    cv2.line(img, bar0, bar1, 0, 2)
+    cv2.putText(img, f"100 mm; arm base axis {1000 * x_start:.0f} mm beyond this edge", (bar0[0], bar0[1] + int(dpi / 8)),
+                cv2.FONT_HERSHEY_SIMPLEX, dpi / 400, 0, 1, cv2.LINE_AA)
+    for k, c in layout.items():  # last, so that nothing is drawn over them
+        marker = cv2.rotate(aruco_marker_image(k, side), cv2.ROTATE_90_COUNTERCLOCKWISE)  # top edge toward +y
+        u, v = px(c)
+        img[v - side // 2 - 6 : v - side // 2 + side + 6, u - side // 2 - 6 : u - side // 2 + side + 6] = 255
+        img[v - side // 2 : v - side // 2 + side, u - side // 2 : u - side // 2 + side] = marker
+    return img, layout, A
+
+
 def camera_matrix(width: int, height: int, hfov_deg: float = 60.0) -> np.ndarray:
     """A pinhole K for an undistorted image with the given horizontal field of view, principal point centred.
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from arpa.calibration import (CalibrationError, TableCalibration, aruco_marker_image, camera_matrix, detect_aruco,
-                              fit_aruco, fit_homography, fit_three_point, look_at_pose, map_coordinate_2018, project)
+                              fit_aruco, fit_homography, fit_three_point, look_at_pose, map_coordinate_2018, project,
+                              rig_sheet)
 from arpa.vision import detect_markers
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -243,3 +244,28 @@ def test_aruco_bad_input():
     assert list(detect_aruco(cv2.cvtColor(sheet, cv2.COLOR_GRAY2BGR))) == [7]
     with pytest.raises(CalibrationError, match=r"\[7\]"):  # the marker seen is not in the layout
         fit_aruco(cv2.cvtColor(sheet, cv2.COLOR_GRAY2BGR), {0: (0, 0), 1: (0.1, 0)}, side_m=0.05)
+
+
+def test_printed_rig_sheet_calibrates_a_tilted_camera():
+    refs = {"origin": (0.10, -0.07), "x-max": (0.25, -0.07), "y-max": (0.10, 0.07), "corner": (0.25, 0.07)}
+    sheet, layout, sheet_to_table = rig_sheet(refs, dpi=150)
+    assert sheet.shape == (1754, 1240) and sheet.dtype == np.uint8  # A4 at 150 dpi
+    # the crosses are printed where the table points are: the centre of each cross's circle
+    to_px = np.linalg.inv(sheet_to_table)
+    for xy in refs.values():
+        u, v = (to_px @ [xy[0], xy[1], 1.0])[:2]
+        assert sheet[int(round(v)), int(round(u))] == 0  # the cross's centre is inked
+    # photograph it lying on the table with a camera tilted 30 deg (exact plane warp, 4x supersampled)
+    T = look_at_pose((0.17, 0.0, 0.0), 0.55, 30.0, 20.0)
+    Tc = np.linalg.inv(T)
+    G = K @ np.c_[Tc[:3, 0], Tc[:3, 1], Tc[:3, 3]]
+    S = np.array([[4, 0, 1.5], [0, 4, 1.5], [0, 0, 1.0]])
+    big = cv2.warpPerspective(sheet, S @ G @ sheet_to_table, (2560, 1920), flags=cv2.INTER_LINEAR, borderValue=120)
+    photo = cv2.cvtColor(cv2.resize(big, (640, 480), interpolation=cv2.INTER_AREA), cv2.COLOR_GRAY2BGR)
+    cal = fit_aruco(photo, layout, side_m=0.04, K=K)
+    assert cal.meta["aruco_ids"] == [0, 1, 2, 3]
+    assert rms_mm(cal, T) < 1.0
+    with pytest.raises(CalibrationError, match="on an ArUco marker"):
+        rig_sheet({"bad": layout[0]})
+    with pytest.raises(CalibrationError, match="off the sheet"):
+        rig_sheet({"bad": (0.5, 0.0)})
