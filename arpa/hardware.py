@@ -218,8 +218,9 @@ class SerialArm(ArmInterface):
         return self._ser
 
     def _write(self, line: str) -> None:
+        ser = self._port()
         try:
-            self._port().write((line + "\n").encode("ascii"))
+            ser.write((line + "\n").encode("ascii"))
         except (serial.SerialException, OSError) as exc:
             self._close_port()
             raise ArmConnectionError(f"writing to {self.port!r} failed: {exc} (unplugged?)") from exc

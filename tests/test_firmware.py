@@ -58,7 +58,8 @@ def sim():
 def link(sim):
     link = Link(sim.port)
     assert link.cmd("PING").startswith("PONG")
-    return link
+    yield link
+    link.ser.close()
 
 
 def settle(sim, link, seconds=0.1):

@@ -27,10 +27,7 @@ from arpa.hardware import (
 from arpa.model import load_arm
 
 ARM = load_arm("arpa2018")
-needs_firmware = [
-    pytest.mark.firmware,
-    pytest.mark.skipif(bool(missing_tools()), reason=f"firmware tools missing: {missing_tools()}"),
-]
+tools_present = pytest.mark.skipif(bool(missing_tools()), reason=f"firmware tools missing: {missing_tools()}")
 
 
 def test_fit_servo_calibration_recovers_centre_and_direction():
@@ -291,6 +288,18 @@ def test_client_recovers_from_a_reopened_port(sim, arm):
     second.home()
     second.wait_until_still()
     second.close()
+
+
+@pytest.mark.firmware
+@tools_present
+def test_a_vanished_device_gives_a_connection_error():
+    with simulated() as sim:
+        arm = SerialArm(sim.port, timeout=0.5)
+        sim.close()  # as if the USB cable were pulled
+        with pytest.raises(ArmConnectionError, match="unplugged"):
+            arm.positions()
+        with pytest.raises(ArmConnectionError, match="closed"):
+            arm.positions()
 
 
 @pytest.mark.firmware
