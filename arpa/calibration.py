@@ -5,6 +5,8 @@ Two models of the same map, both held by ``TableCalibration`` as a 3x3 matrix ``
 - ``fit_homography(pixels, table_xy)``: a plane-to-plane homography from >= 4 points (RANSAC when there
   are more). Exact for a pinhole camera at any tilt and yaw; only lens distortion and points off the
   table plane break it.
+- ``fit_aruco(image, layout, side_m)``: the same homography from the corners of printed ArUco markers in
+  one frame (``rig_sheet`` draws a printable A4 page with them).
 - ``fit_three_point(origin_px, xmax_px, ymax_px)``: the 2018 method. Each table axis is a linear function
   of one image axis (x from the pixel column, y from the pixel row). It is right only when the camera
   looks straight down and the table axes are parallel to the image borders.
