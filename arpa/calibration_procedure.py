@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arpa.calibration import CalibrationError, TableCalibration, fit_homography
+from arpa.calibration import CalibrationError, fit_homography
 from arpa.settings import RUNNING_AS_TEST
 from arpa.vision import detect_markers
 
