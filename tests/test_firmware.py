@@ -3,6 +3,7 @@
 Every check reads the servo pulse log the simulator records with simulated timestamps.
 """
 
+import shutil
 import subprocess
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 import serial
 
 from arpa import motion
-from arpa.firmware import SERVO_PINS, build, firmware_config, missing_tools, simulated
+from arpa.firmware import FIRMWARE_DIR, SERVO_PINS, build, firmware_config, missing_tools, simulated
 from arpa.model import load_arm
 
 pytestmark = [
@@ -81,6 +82,23 @@ def test_build_gives_elf_and_hex_that_fit_the_mega():
             sizes[parts[0]] = int(parts[1])
     assert sizes[".text"] + sizes[".data"] < 253_952  # flash left by the Mega's bootloader
     assert sizes[".data"] + sizes[".bss"] < 4096  # half the 8 KB RAM: the rest is stack and margin
+
+
+@pytest.mark.skipif(shutil.which("arduino-builder") is None, reason="arduino-builder (Debian package) not installed")
+def test_sketch_builds_as_the_arduino_ide_builds_it(tmp_path):
+    """The IDE's own builder (prototype generation, its flags, warnings on) compiles the sketch folder."""
+    result = subprocess.run(
+        ["arduino-builder", "-hardware", "/usr/share/arduino/hardware", "-hardware", "/usr/share/arduino-builder",
+         "-tools", "/usr/share/arduino-builder", "-fqbn", "arduino:avr:mega:cpu=atmega2560",
+         "-prefs=compiler.cpp.extra_flags=-DDECIMAL_DIG=__DECIMAL_DIG__", "-warnings", "all",
+         "-build-path", str(tmp_path), str(FIRMWARE_DIR / "arpa_arm" / "arpa_arm.ino")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    output = (result.stdout + result.stderr).splitlines()
+    ours = [line for line in output if "warning:" in line and "/usr/share/arduino" not in line]
+    assert ours == []
+    assert (tmp_path / "arpa_arm.ino.hex").is_file()
 
 
 def test_power_up_pulses_are_the_home_pose(sim):
