@@ -46,7 +46,10 @@ from arpa.model import ArmModel
 TWO_PI = 2.0 * math.pi
 DOWN = -math.pi / 2
 COMFORT_HAND_RANGE = math.radians(2.0)  # hand-angle interval this wide leaves ~1 deg to the nearest limit
-COARSE_PITCH_GRID = np.radians(np.arange(-180.0, 180.0, 6.0))
+_COARSE = np.radians(np.arange(-180.0, 180.0, 6.0))
+_DIST = np.abs(np.degrees((_COARSE - math.pi / 2 * -1 + math.pi) % (2 * math.pi) - math.pi))
+COARSE_RINGS = [_COARSE[(_DIST > lo) & (_DIST <= hi)] for lo, hi in ((-1, 30), (30, 72), (72, 180))]
+STEEPER_OFFSETS = np.radians(np.arange(0.0, 6.0, 0.5))  # 0 = the grid pitch itself
 REFINE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.5))
 EDGE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.25))  # only when the coarse grid finds nothing
 NEAR_MISS = math.radians(15.0)
@@ -71,6 +74,7 @@ class PlanarArm:
     tool_offset: float
     limits: np.ndarray  # (5, 2)
     centers: np.ndarray  # (5,)
+    boundary: dict  # constants of hand_boundaries, from the lengths and limits
 
     @property
     def reach(self) -> float:
@@ -90,11 +94,42 @@ def why_not_closed_form(arm: ArmModel) -> str:
     return ""
 
 
+_CACHE: dict[int, tuple[ArmModel, PlanarArm | None]] = {}
+
+
 def planar_arm(arm: ArmModel) -> PlanarArm | None:
-    """The arm as yaw + planar chain, or None if its geometry is outside the closed form (see why_not_closed_form)."""
+    """The arm as yaw + planar chain, or None if its geometry is outside the closed form (see why_not_closed_form).
+
+    Cached per ArmModel object (they are frozen: make a new one with dataclasses.replace to change it).
+    """
+    hit = _CACHE.get(id(arm))
+    if hit is not None and hit[0] is arm:
+        return hit[1]
+    pa = _planar_arm(arm)
+    if len(_CACHE) > 64:
+        _CACHE.clear()
+    _CACHE[id(arm)] = (arm, pa)
+    return pa
+
+
+def _planar_arm(arm: ArmModel) -> PlanarArm | None:
     if why_not_closed_form(arm):
         return None
     limits = np.asarray(arm.joint_limits, dtype=float)
+    L1, L2, L3, _ = (float(v) for v in arm.a[2:6])
+    s = float(-np.sign(math.sin(arm.alpha[1])))
+    off = np.array(arm.theta_offset[:5], dtype=float)
+    shoulder = math.pi / 2 + s * (limits[1] + off[1])
+    delta = s * (limits[3] + off[3])
+    boundary = {
+        "K": np.array([(L1 + L2) ** 2, (L1 - L2) ** 2, *(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(limits[2] + off[2]))]),
+        "sin_shoulder": np.sin(shoulder),
+        "cos_shoulder": np.cos(shoulder),
+        "m2": L2 * L2 + L3 * L3 + 2 * L2 * L3 * np.cos(delta),
+        "bend2": np.tile(np.arctan2(L3 * np.sin(delta), L2 + L3 * np.cos(delta)), 2),
+        "delta2": np.tile(delta, 2),
+        "pointer": s * (limits[4] + off[4]),
+    }
     return PlanarArm(
         height=float(arm.d[0]),
         radial=float(arm.a[1]),
@@ -105,6 +140,7 @@ def planar_arm(arm: ArmModel) -> PlanarArm | None:
         tool_offset=float(arm.theta_offset[5]),
         limits=limits,
         centers=limits.mean(axis=1),
+        boundary=boundary,
     )
 
 
@@ -161,8 +197,11 @@ def planar_joints(pa: PlanarArm, R, H, phi4, phi3, elbow):
     wh = H - L4 * np.cos(phi4) - L3 * np.cos(phi3)
     c = (wr * wr + wh * wh - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
     valid = np.abs(c) <= 1.0 + 1e-12
-    eps = elbow * np.arccos(np.clip(c, -1.0, 1.0))
-    phi1 = np.arctan2(wr, wh) - np.arctan2(L2 * np.sin(eps), L1 + L2 * np.cos(eps))
+    c = np.clip(c, -1.0, 1.0)
+    bend = np.arccos(c)  # elbow bend for the +1 branch; the -1 branch mirrors it
+    inner = np.arctan2(L2 * np.sqrt(1.0 - c * c), L1 + L2 * c)
+    eps = elbow * bend
+    phi1 = np.arctan2(wr, wh) - elbow * inner
     phi2 = phi1 + eps
     s, off, ctr = pa.sign, pa.offsets, pa.centers
     parts = np.broadcast_arrays(
@@ -179,41 +218,35 @@ def _limit_excess(pa: PlanarArm, q):
     return np.maximum(pa.limits[:, 0] - q, 0.0) + np.maximum(q - pa.limits[:, 1], 0.0)
 
 
-def _cos_roots(center, k):
-    """The two angles t with cos(t - center) = k (NaN where |k| > 1)."""
-    a = np.arccos(np.where(np.abs(k) <= 1.0, k, np.nan))
-    return center + a, center - a
-
-
 def hand_boundaries(pa: PlanarArm, p5r, p5h, phi4):
-    """All hand angles phi3 at which some joint meets a limit or the reach changes: (..., 18), NaN if absent."""
+    """All hand angles phi3 at which some joint meets a limit or the reach changes: (..., 18), NaN if absent.
+
+    Each family is a ``cos(phi - c) = k`` equation: (a) the wrist distance |W| at full stretch, full fold
+    or the elbow at a limit; (b) the shoulder at a limit (the elbow point E fixed, |P5 - E - L3 u| = L2);
+    (c) the wrist joint at a limit (forearm + hand a rigid link of length m from E); (d) the pointer
+    joint at a limit (phi3 = phi4 - its angle).
+    """
     L1, L2, L3, _ = pa.lengths
-    s, off, lim = pa.sign, pa.offsets, pa.limits
-    rho2 = p5r * p5r + p5h * p5h
+    k = pa.boundary
+    rho2 = (p5r * p5r + p5h * p5h)[..., None]
     rho = np.maximum(np.sqrt(rho2), 1e-300)
-    g5 = np.arctan2(p5r, p5h)
-    roots = []
-    # |W|^2 = K: full stretch, full fold, and the elbow at either limit.
-    for K in ((L1 + L2) ** 2, (L1 - L2) ** 2, *(L1 * L1 + L2 * L2 + 2 * L1 * L2 * np.cos(lim[2] + off[2]))):
-        roots += _cos_roots(g5, (rho2 + L3 * L3 - K) / (2 * L3 * rho))
-    # The shoulder at either limit: |P5 - E - L3 u(phi3)| = L2 with the elbow point E fixed.
-    for q2 in lim[1]:
-        phi1 = math.pi / 2 + s * (q2 + off[1])
-        vr, vh = p5r - L1 * math.sin(phi1), p5h - L1 * math.cos(phi1)
-        rv = np.maximum(np.sqrt(vr * vr + vh * vh), 1e-300)
-        roots += _cos_roots(np.arctan2(vr, vh), (rv * rv + L3 * L3 - L2 * L2) / (2 * L3 * rv))
-    # The wrist at either limit: forearm and hand form a rigid link of length m from the elbow point.
-    for q4 in lim[3]:
-        delta = s * (q4 + off[3])
-        m2 = L2 * L2 + L3 * L3 + 2 * L2 * L3 * math.cos(delta)
-        bend = math.atan2(L3 * math.sin(delta), L2 + L3 * math.cos(delta))
-        for phi1 in _cos_roots(g5, (rho2 + L1 * L1 - m2) / (2 * L1 * rho)):
-            phi2 = np.arctan2(p5r - L1 * np.sin(phi1), p5h - L1 * np.cos(phi1)) - bend
-            roots.append(phi2 + delta)
-    # The pointer joint at either limit.
-    for q5 in lim[4]:
-        roots.append(phi4 - s * (q5 + off[4]) + 0.0 * rho)
-    return np.stack(roots, axis=-1)
+    g5 = np.arctan2(p5r, p5h)[..., None]
+    a = _acos_or_nan((rho2 + L3 * L3 - k["K"]) / (2 * L3 * rho))  # (..., 4)
+    vr = p5r[..., None] - L1 * k["sin_shoulder"]
+    vh = p5h[..., None] - L1 * k["cos_shoulder"]
+    rv2 = vr * vr + vh * vh
+    rv = np.maximum(np.sqrt(rv2), 1e-300)
+    gv = np.arctan2(vr, vh)
+    b = _acos_or_nan((rv2 + L3 * L3 - L2 * L2) / (2 * L3 * rv))  # (..., 2)
+    c = _acos_or_nan((rho2 + L1 * L1 - k["m2"]) / (2 * L1 * rho))  # (..., 2)
+    phi1 = np.concatenate([g5 + c, g5 - c], axis=-1)  # (..., 4)
+    phi2 = np.arctan2(p5r[..., None] - L1 * np.sin(phi1), p5h[..., None] - L1 * np.cos(phi1)) - k["bend2"]
+    return np.concatenate(
+        [g5 + a, g5 - a, gv + b, gv - b, phi2 + k["delta2"], phi4[..., None] - k["pointer"]], axis=-1)
+
+
+def _acos_or_nan(k):
+    return np.arccos(np.where(np.abs(k) <= 1.0, k, np.nan))
 
 
 def hand_intervals(pa: PlanarArm, q1, R, H, phi4):
@@ -341,7 +374,8 @@ def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=32) -> Choice:
     out = Choice(q=q[:, 0], ok=w[:, 0] > 0, pitch=first.copy(), hand_pitch=hand[:, 0], hand_range=w[:, 0],
                  worst=worst[:, 0], worst_q=worst_q[:, 0])
     if not fixed:
-        todo = np.flatnonzero(w[:, 0] < COMFORT_HAND_RANGE)
+        in_reach = np.min(np.hypot(R, H), axis=1) <= pa.reach * (1 + 1e-12)
+        todo = np.flatnonzero((w[:, 0] < COMFORT_HAND_RANGE) & in_reach & inside)
         for start in range(0, todo.size, chunk):
             idx = todo[start:start + chunk]
             _scan_pitch(pa, out, idx, q1[idx], R[idx], H[idx], sigma[idx], None if seeds is None else seeds[idx])
@@ -350,27 +384,53 @@ def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=32) -> Choice:
     return out
 
 
-def _rule(pitches, w):
-    """Index per row of the pitch the rule picks: steepest with a comfortable hand range, else widest range."""
+def _key(pitches, w):
+    """The pitch rule as a score (larger is better): comfortable pitches by steepness, then by hand range."""
     steepness = np.abs(_wrap(pitches - DOWN))
-    key = np.where(w >= COMFORT_HAND_RANGE, -steepness, np.where(w > 0, w - 10.0, -np.inf))
-    return np.argmax(key, axis=1)
+    return np.where(w >= COMFORT_HAND_RANGE, -steepness, np.where(w > 0, w - 10.0, -np.inf))
 
 
 def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
-    """Pointer pitch for targets idx: a 6 deg grid, then 0.5 deg steps around its pick. When the grid finds
-    nothing but comes within NEAR_MISS of the limits, 0.25 deg steps around its nearest miss (a target at
-    the edge of the workspace can be reachable over a pitch range narrower than the grid step)."""
-    rows = np.arange(idx.size)
-    coarse = np.broadcast_to(COARSE_PITCH_GRID, (idx.size, COARSE_PITCH_GRID.size))
-    w, _, _, worst, worst_q = _pick(pa, q1, R, H, sigma, coarse, seeds)
-    _keep_least_violation(out, idx, worst, worst_q)
-    best = _rule(coarse, w)
-    found = w[rows, best] > 0
-    near = ~found & (np.min(worst, axis=1) < NEAR_MISS)
-    closest = coarse[rows, np.argmin(worst, axis=1)]
-    passes = [(found, coarse[rows, best][:, None] + REFINE_OFFSETS),
-              (near, closest[:, None] + EDGE_OFFSETS)]
+    """Pointer pitch for targets idx (straight down was not comfortable).
+
+    A 6 deg grid, visited in rings of growing distance from straight down so that a target stops at the
+    first ring with a comfortable pitch; then 0.5 deg steps between that pitch and its steeper neighbour.
+    Targets with no comfortable pitch on the grid take its widest hand range, refined +-6 deg. When the
+    grid finds nothing but comes within NEAR_MISS of the limits, 0.25 deg steps around its nearest miss
+    (at the edge of the workspace a target can be reachable over a pitch range narrower than the grid).
+    """
+    n = idx.size
+    rows = np.arange(n)
+    best_key = np.full(n, -np.inf)
+    best_pitch = np.zeros(n)
+    best_w = np.zeros(n)
+    miss = np.full(n, np.inf)
+    miss_pitch = np.zeros(n)
+    todo = rows
+    for ring in COARSE_RINGS:
+        if todo.size == 0:
+            break
+        grid = np.broadcast_to(ring, (todo.size, ring.size))
+        w, _, _, worst, worst_q = _pick(pa, q1[todo], R[todo], H[todo], sigma[todo], grid,
+                                        None if seeds is None else seeds[todo])
+        _keep_least_violation(out, idx[todo], worst, worst_q)
+        key = _key(grid, w)
+        b = np.argmax(key, axis=1)
+        r = np.arange(todo.size)
+        kb = key[r, b]
+        up = kb > best_key[todo]
+        best_key[todo[up]], best_pitch[todo[up]], best_w[todo[up]] = kb[up], ring[b][up], w[r, b][up]
+        m = np.argmin(worst, axis=1)
+        closer = worst[r, m] < miss[todo]
+        miss[todo[closer]], miss_pitch[todo[closer]] = worst[r, m][closer], ring[m][closer]
+        todo = todo[best_w[todo] < COMFORT_HAND_RANGE]
+    comfy = best_w >= COMFORT_HAND_RANGE
+    toward = -np.sign(_wrap(best_pitch - DOWN))
+    passes = [
+        (comfy, best_pitch[:, None] + toward[:, None] * STEEPER_OFFSETS),
+        (~comfy & (best_w > 0), best_pitch[:, None] + REFINE_OFFSETS),
+        ((best_w <= 0) & (miss < NEAR_MISS), miss_pitch[:, None] + EDGE_OFFSETS),
+    ]
     for sel, grids in passes:
         sub = np.flatnonzero(sel)
         if sub.size == 0:
@@ -379,7 +439,7 @@ def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
         w, q, hand, worst, worst_q = _pick(pa, q1[sub], R[sub], H[sub], sigma[sub], pitches,
                                            None if seeds is None else seeds[sub])
         r = np.arange(sub.size)
-        b = _rule(pitches, w)
+        b = np.argmax(_key(pitches, w), axis=1)
         bw = w[r, b]
         tgt = idx[sub]
         better = bw > out.hand_range[tgt]

@@ -137,7 +137,7 @@ def test_default_pitch_is_straight_down_in_the_middle_of_the_table_band():
     for target in ([0.12, 0.0, 0.0], [0.10, 0.10, 0.0], [0.0, 0.15, 0.0], [0.12, -0.05, 0.01]):
         r = ik.solve(arm, target)
         assert r.ok and r.pitch == pytest.approx(-math.pi / 2, abs=1e-9)
-        assert ik.lowest_link_height(arm, r.q) > 0.0
+        assert ik.lowest_link_height(arm, r.q) == pytest.approx(target[2], abs=1e-12)  # the tip is lowest
 
 
 def test_default_pitch_tilts_back_near_the_base_and_forward_far_out():
