@@ -54,7 +54,8 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Command:
-    """One command the mirror sent: the time on each arm's clock, the target (5,) rad, the planned seconds."""
+    """One command the mirror sent: when each arm took it (its own clock, s), the target (5,) rad, the
+    requested duration and each arm's planned seconds."""
 
     times: tuple[float, ...]
     q: np.ndarray
@@ -94,9 +95,13 @@ class Mirror(ArmInterface):
         for arm in self.arms:  # every arm's check first: refuse for all or send to all
             command_pulses(arm.model, q)
         self.sample()
-        times = tuple(arm.now() for arm in self.arms)
-        planned = tuple(arm.move_to(q, duration) for arm in self.arms)
-        self.commands.append(Command(times, np.array(q, dtype=float), duration, planned))
+        times, planned = [], []
+        for arm in self.arms:
+            planned.append(arm.move_to(q, duration))
+            # when the arm took the command: exactly, if it says (the twin), else its clock just after
+            exact = getattr(arm, "last_command_time", None)
+            times.append(exact if exact is not None else arm.now())
+        self.commands.append(Command(tuple(times), np.array(q, dtype=float), duration, tuple(planned)))
         return max(planned)
 
     def positions(self) -> np.ndarray:
@@ -142,14 +147,18 @@ def frame_trajectory(model, widths_us, frame_s: float = 0.02) -> Trajectory:
     return traj
 
 
-def median3(x) -> np.ndarray:
-    """Running median of three along the first axis (ends kept): removes single-frame spikes, such as one
-    jittered pulse in a tracking error, and keeps anything that lasts two frames or more."""
+def running_median(x, width: int = 5) -> np.ndarray:
+    """Running median along the first axis over `width` samples (odd; ends padded with the end values).
+
+    Applied to a tracking error it removes pulse jitter, glitches shorter than width / 2 frames, and keeps
+    any error that lasts longer: a lag, a wrong speed, a frame slip.
+    """
+    if width < 1 or width % 2 == 0:
+        raise ValueError(f"width must be an odd number of samples, got {width}")
     x = np.asarray(x, dtype=float)
-    out = x.copy()
-    if len(x) >= 3:
-        out[1:-1] = np.median(np.stack([x[:-2], x[1:-1], x[2:]]), axis=0)
-    return out
+    h = width // 2
+    padded = np.concatenate([np.repeat(x[:1], h, axis=0), x, np.repeat(x[-1:], h, axis=0)]) if len(x) else x
+    return np.median(np.stack([padded[k : k + len(x)] for k in range(width)]), axis=0)
 
 
 def frames_after(traj: Trajectory, command_times) -> list[np.ndarray]:

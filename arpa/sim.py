@@ -82,6 +82,7 @@ class Twin(ArmInterface):
         home_us = command_pulses(self.model, self.model.home)
         self._stepper = ServoStepper(home_us, speeds)
         self._t_ms = 0
+        self.last_command_time: float | None = None  # simulated s at which the last move_to took effect
         self._wall0 = time.monotonic()
         self.trajectory = Trajectory()
         self._apply(home_us, reset=True)
@@ -96,6 +97,7 @@ class Twin(ArmInterface):
             duration_ms = int(round(duration * 1000))
         pulses = command_pulses(self.model, q)  # raises before anything moves
         self._catch_up()
+        self.last_command_time = self._t_ms / 1000.0
         return self._stepper.move(pulses, duration_ms) / 1000.0
 
     def positions(self) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from arpa.arm_interface import ArmInterface, JointLimitError
-from arpa.mirror import Mirror, Trajectory, frame_trajectory, median3, tracking_error
+from arpa.mirror import Mirror, Trajectory, frame_trajectory, running_median, tracking_error
 from arpa.model import load_arm
 from arpa.sim import Twin
 
@@ -92,6 +92,13 @@ def test_an_arm_without_its_own_recorder_is_sampled_while_waiting():
         assert np.abs(sampled.q - law).max() <= step_rad + math.radians(0.5)
 
 
+def test_command_times_are_when_each_arm_took_the_command():
+    with Mirror([Twin(realtime=True), Twin()]) as mirror:
+        mirror.move_to(np.radians([5, 0, 0, 0, 0]))
+        assert mirror.commands[0].times == tuple(a.last_command_time for a in mirror.arms)
+        mirror.wait_until_still()
+
+
 def test_trajectory_sample_and_hold():
     traj = Trajectory()
     with pytest.raises(ValueError):
@@ -106,12 +113,16 @@ def test_a_mirror_needs_arms():
         Mirror([])
 
 
-def test_median3_removes_one_frame_spikes_only():
-    x = np.zeros((9, 5))
+def test_running_median_removes_short_spikes_only():
+    x = np.zeros((14, 5))
     x[3, 1] = 5.0  # one frame: removed
-    x[6:8, 2] = 2.0  # two frames: kept
-    m = median3(x)
-    assert m[3, 1] == 0 and np.array_equal(m[:, 2], x[:, 2])
+    x[6:8, 2] = 2.0  # two frames: removed by a width of 5
+    x[9:12, 3] = 1.0  # three frames: kept
+    m = running_median(x)
+    assert not m[:, :3].any() and np.array_equal(m[:, 3], x[:, 3])
+    assert np.array_equal(running_median(x, 3)[:, 2], x[:, 2])  # width 3 keeps the two-frame one
+    with pytest.raises(ValueError):
+        running_median(x, 4)
 
 
 def test_tracking_error_matches_frames_after_each_command():
@@ -130,7 +141,7 @@ def test_tracking_error_matches_frames_after_each_command():
     err = tracking_error(a.trajectory, times_a, b.trajectory, times_b)
     assert len(err) > 50 and np.abs(err).max() == 0.0
     late = tracking_error(a.trajectory, times_a, b.trajectory, [t + 0.02 for t in times_b])
-    assert np.degrees(np.abs(median3(late)).max()) > 1.0
+    assert np.degrees(np.abs(running_median(late)).max()) > 1.0
     with pytest.raises(ValueError):
         tracking_error(a.trajectory, times_a, b.trajectory, times_b[:1])
     a.close()

@@ -8,7 +8,7 @@ import pytest
 from arpa.arm_interface import JointLimitError
 from arpa.firmware import missing_tools, simulated
 from arpa.hardware import SerialArm
-from arpa.mirror import Mirror, frame_trajectory, median3, tracking_error
+from arpa.mirror import Mirror, frame_trajectory, running_median, tracking_error
 from arpa.motion import FRAME_S
 from arpa.sim import Twin
 
@@ -25,13 +25,17 @@ COMMANDS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def run():
-    """Run the command stream through a Mirror of (simulated firmware, twin); return what both recorded."""
-    with simulated() as sim:
+@pytest.fixture(scope="module", params=["fast", "realtime"])
+def run(request):
+    """Run the command stream through a Mirror of (simulated firmware, twin); return what both recorded.
+
+    fast: the simulator as fast as it goes and a twin on simulated time; realtime: both on the wall clock.
+    """
+    realtime = request.param == "realtime"
+    with simulated(realtime=realtime) as sim:
         serial = SerialArm(sim.port)
-        twin = Twin(serial.model)
-        mirror = Mirror([serial, twin], poll_s=0.02)
+        twin = Twin(serial.model, realtime=realtime)
+        mirror = Mirror([serial, twin], poll_s=0.05)
         first_frames = []
         for q, duration in COMMANDS:
             mirror.move_to(q, duration)
@@ -59,16 +63,16 @@ def errors(run, shift_frames=0):
 def test_twin_matches_the_firmware_pulse_log_frame_by_frame(run):
     err = errors(run)
     assert len(err) > 150  # every frame of four moves
-    # Single pulses jitter (the timer ISR delayed by the UART ISR, as on a real Mega): a one-frame spike,
-    # which a servo cannot follow. The running median of three frames removes exactly those.
-    assert np.abs(median3(err)).max() < 0.5
+    # Single pulses jitter (the timer ISR delayed by the UART ISR, as on a real Mega) for a frame or two,
+    # which a servo cannot follow; a running median over 5 frames (100 ms) removes such glitches only.
+    assert np.abs(running_median(err)).max() < 0.5
     per_frame = np.abs(err).max(axis=1)
     assert per_frame.max() < 1.6  # jitter stays under ~15 us
     assert np.percentile(per_frame, 90) < 0.2  # most frames are the same integer microseconds
 
 
 def test_a_one_frame_shift_would_be_caught(run):
-    assert np.abs(median3(errors(run, shift_frames=1))).max() > 1.0
+    assert np.abs(running_median(errors(run, shift_frames=1))).max() > 1.0
 
 
 def test_both_arms_end_where_commanded_and_refuse_alike(run):
