@@ -213,12 +213,22 @@ def test_speed_from_simulated_timestamps_and_coordinated_arrival(sim, link):
 
 
 def test_out_of_limit_commands_are_refused_and_no_pulse_leaves_the_limits(sim, link):
-    link.cmd("MOVE 1500 1472 1472 1472 1472 200")
+    at_limits = np.array([544, 1936, 2400, 544, 2400])
+    assert link.cmd("MOVE " + " ".join(map(str, at_limits)) + " 300").startswith("OK MOVE")
+    settle(sim, link)
+    quiet_from = len(sim.frames()[0])
+    sim.wait(0.3)  # no serial traffic: the pulses sit exactly at the limits
+    _, widths = sim.frames()
+    quiet = widths[quiet_from:]
+    assert len(quiet) >= 10 and np.all(np.abs(quiet - at_limits) <= JITTER_US)
+    for line in ("MOVE 544 1937 2400 544 2400", "MOVE 543 1936 2400 544 2400", "MOVE 544 1936 2401 544 2400",
+                 "MOVE 544 1936 2400 544 65535", "MOVEDEG 0 900 900 900 1801", "MOVE 544 1008 2400 9999999 2400"):
+        reply = link.cmd(line)
+        assert reply.startswith(("ERR 3 ", "ERR 2 ")), (line, reply)
+    assert np.array_equal(link.pos(), at_limits)
+    link.cmd("MOVE 1500 1472 1472 1472 1472 300")
     settle(sim, link)
     before = link.pos()
-    for line in ("MOVE 1472 2000 1472 1472 1472", "MOVE 500 1472 1472 1472 1472", "MOVE 1472 1472 1472 1472 2401",
-                 "MOVEDEG 900 900 900 900 1801"):
-        assert link.cmd(line).startswith("ERR 3 "), line
     # The host may narrow a limit, never widen it beyond the firmware's hard limits.
     assert link.cmd("LIMIT 1 1200 1800") == "OK LIMIT 1 1200 1800"
     assert link.cmd("LIMITS").split()[2:4] == ["1200", "1800"]
@@ -228,9 +238,10 @@ def test_out_of_limit_commands_are_refused_and_no_pulse_leaves_the_limits(sim, l
     assert link.cmd("LIMIT 1 544 2400") == "OK LIMIT 1 544 2400"
     sim.wait(0.1)
     assert np.array_equal(link.pos(), before)
+    # Over the whole run so far, with serial traffic, no pulse beyond a hard limit by more than the
+    # interrupt jitter (a late timer interrupt stretches one pulse; it cannot move the arm's target).
     _, widths = sim.frames()
-    assert np.all(widths >= LO - 20) and np.all(widths <= HI + 20)  # +-20 us: serial-traffic jitter
-    assert np.all(np.rint(np.median(widths[-5:], axis=0)) == before)
+    assert np.all(widths >= LO - 15) and np.all(widths <= HI + 15)
 
 
 def test_watchdog_holds_the_arm_when_the_host_goes_silent(sim, link):
