@@ -146,7 +146,7 @@ def _planar_arm(arm: ArmModel) -> PlanarArm | None:
 
 def _wrap(angle, center=0.0):
     """Angle(s) wrapped into [center - pi, center + pi)."""
-    return (angle - center + math.pi) % TWO_PI - math.pi + center
+    return angle - TWO_PI * np.floor((angle - center + math.pi) / TWO_PI)
 
 
 def _direction_angle(sigma, pitch):
@@ -407,7 +407,8 @@ def _scan_pitch(pa, out: Choice, idx, q1, R, H, sigma, seeds):
     miss = np.full(n, np.inf)
     miss_pitch = np.zeros(n)
     todo = rows
-    for ring in COARSE_RINGS:
+    # Rings save work in a batch (most targets stop at the first); for a few targets one call is faster.
+    for ring in (COARSE_RINGS if n > 4 else [np.concatenate(COARSE_RINGS)]):
         if todo.size == 0:
             break
         grid = np.broadcast_to(ring, (todo.size, ring.size))
