@@ -31,6 +31,7 @@ import numpy as np
 RIG_2018_X_MAX = 0.19
 RIG_2018_Y_MAX = 0.26
 FILE_FORMAT = "arpa-table-calibration"
+DEFAULT_PATH = Path(__file__).resolve().parents[1] / "data" / "calibration" / "table_calibration.json"
 
 
 class CalibrationError(ValueError):
@@ -207,17 +208,17 @@ class TableCalibration:
             d["K"] = self.K.tolist()
         return d
 
-    def save(self, path) -> Path:
-        """Write a small JSON file (creates the folder); returns the path."""
-        path = Path(path)
+    def save(self, path=None) -> Path:
+        """Write a small JSON file (default ``DEFAULT_PATH``, data/calibration/; creates the folder)."""
+        path = Path(DEFAULT_PATH if path is None else path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
         return path
 
     @classmethod
-    def load(cls, path) -> "TableCalibration":
-        """Read a file written by ``save``."""
-        path = Path(path)
+    def load(cls, path=None) -> "TableCalibration":
+        """Read a file written by ``save`` (default ``DEFAULT_PATH``)."""
+        path = Path(DEFAULT_PATH if path is None else path)
         try:
             d = json.loads(path.read_text())
         except FileNotFoundError:

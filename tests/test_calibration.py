@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+import arpa.calibration as calibration
 from arpa.calibration import (CalibrationError, TableCalibration, aruco_marker_image, camera_matrix, detect_aruco,
                               fit_aruco, fit_homography, fit_three_point, look_at_pose, map_coordinate_2018, project,
                               rig_sheet)
@@ -155,7 +156,7 @@ def test_three_point_bad_input():
         TableCalibration.load(DATA / "no_such_file.json")
 
 
-def test_save_and_load(tmp_path):
+def test_save_and_load(tmp_path, monkeypatch):
     T = view(20)
     cal = fit_homography(px_of(T, GRID[::7]), GRID[::7], K=K)
     path = cal.save(tmp_path / "sub" / "table.json")
@@ -163,6 +164,9 @@ def test_save_and_load(tmp_path):
     back = TableCalibration.load(path)
     assert np.allclose(back.H, cal.H) and np.allclose(back.K, K) and back.method == "homography"
     assert np.allclose(back.to_table([[300, 200]], height=0.02), cal.to_table([[300, 200]], height=0.02))
+    monkeypatch.setattr(calibration, "DEFAULT_PATH", tmp_path / "default" / "table_calibration.json")
+    assert cal.save() == tmp_path / "default" / "table_calibration.json"
+    assert np.allclose(TableCalibration.load().H, cal.H)
     (tmp_path / "bad.json").write_text(json.dumps({"format": "something else"}))
     with pytest.raises(CalibrationError, match="not an ARPA table calibration"):
         TableCalibration.load(tmp_path / "bad.json")
