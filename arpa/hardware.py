@@ -128,6 +128,7 @@ class SerialArm(ArmInterface):
         self._ser: serial.Serial | None = None
         self._rx = b""
         self._lock = threading.RLock()  # one command in flight, even with several threads
+        self._stale = False  # a reply timed out: it may still arrive, so resynchronise first
         self.last_move_frame: int | None = None  # firmware frame number where the last move starts
         self._connect()
 
@@ -252,13 +253,22 @@ class SerialArm(ArmInterface):
             return self._exchange(command, expect)
 
     def _exchange(self, command: str, expect: str) -> str:
+        if self._stale:  # end any half line, let a late reply arrive, drop it
+            self._write("")
+            time.sleep(0.05)
+            self._drain()
+            self._stale = False
         self._write(f"{command}*{checksum(command)}")
         deadline = time.monotonic() + self.timeout
         while True:
             line = self._read_line(deadline)
             if line is None:
                 self._drain()  # a late reply must not be taken for the next command's
-                raise ArmTimeoutError(f"no reply to {command!r} from {self.port!r} within {self.timeout} s")
+                self._stale = True
+                raise ArmTimeoutError(
+                    f"no reply to {command!r} from {self.port!r} within {self.timeout} s; whether it was "
+                    "carried out is unknown: check status()"
+                )
             if not line:
                 continue
             if line.startswith("READY"):

@@ -91,6 +91,8 @@ def signed(text):
 def firmware_like(line):
     """Answers the connect sequence as the firmware would (PING, SPEED, LIMIT, WATCHDOG)."""
     body = line.rsplit("*", 1)[0]
+    if not body.strip():
+        return None  # blank lines get no reply
     word = body.split()[0]
     if word == "PING":
         return signed("PONG ARPA-ARM fw=1.0.0 joints=5 proto=1")
@@ -144,6 +146,28 @@ def test_no_reply_times_out(fake):
     with pytest.raises(ArmTimeoutError, match="no reply to 'POS'"):
         arm.positions()
     assert isinstance(ArmTimeoutError("x"), TimeoutError)
+
+
+def test_a_late_reply_is_not_taken_for_the_next_commands(fake):
+    late = []
+
+    def respond(line):
+        body = line.rsplit("*", 1)[0]
+        if body == "POS" and not late:
+            late.append(1)
+            threading.Timer(0.3, lambda: os.write(dev.master, (signed("OK POS 1 2 3 4 5 MOVING=0 LEFT=0 WDT=0 F=1") + "\r\n").encode())).start()
+            return None
+        if body == "POS":
+            return signed("OK POS 1472 1472 1472 1472 1472 MOVING=0 LEFT=0 WDT=0 F=2")
+        return firmware_like(line)
+
+    dev = fake(respond)
+    arm = SerialArm(dev.port, timeout=0.2)
+    with pytest.raises(ArmTimeoutError, match="check status"):
+        arm.status()
+    threading.Event().wait(0.5)  # the late reply arrives meanwhile (0.3 s after the request)
+    assert arm.status().frame == 2
+    assert "" in dev.received  # the empty line that ends a half-sent command
 
 
 def test_garbled_and_unexpected_replies_are_protocol_errors(fake):
