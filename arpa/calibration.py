@@ -79,6 +79,18 @@ def _check_spread(name: str, p: np.ndarray, scale_name: str):
                 )
 
 
+def _undistort(pixels, K, dist) -> np.ndarray:
+    p = np.asarray(pixels, float).reshape(-1, 2)
+    if dist is None:
+        return p
+    if K is None:
+        raise CalibrationError("lens distortion coefficients (dist) need the camera matrix K")
+    K, dist = np.asarray(K, float), np.asarray(dist, float).ravel()
+    if K.shape != (3, 3) or len(dist) not in (4, 5, 8) or not np.all(np.isfinite(dist)):
+        raise CalibrationError(f"need a 3x3 K and 4, 5 or 8 finite OpenCV distortion coefficients, got {dist}")
+    return cv2.undistortPoints(p.reshape(-1, 1, 2), K, dist, P=K).reshape(-1, 2)
+
+
 def _apply(H: np.ndarray, p: np.ndarray) -> np.ndarray:
     q = np.c_[p, np.ones(len(p))] @ H.T
     return q[:, :2] / q[:, 2:3]
@@ -89,7 +101,9 @@ class TableCalibration:
     """A pixel -> table map (``H``, 3x3, table in metres) and the points it was fitted to.
 
     ``K`` (3x3 camera matrix, pixels), when given, enables ``to_table(pixels, height=h)`` for h != 0.
-    Images are assumed undistorted (undistort first if the lens bends straight lines visibly).
+    ``dist`` (OpenCV distortion coefficients k1, k2, p1, p2[, k3], with K from ``cv2.calibrateCamera``)
+    makes every map undistort pixels first; ``H`` then maps undistorted pixels. Without it the lens is
+    taken as ideal (about 1-2 mm of error over the table for a typical webcam, anchors.md 4.2).
     """
 
     H: np.ndarray
@@ -97,6 +111,7 @@ class TableCalibration:
     table_xy: np.ndarray  # (N, 2) metres
     method: str = "homography"  # or "three_point"
     K: np.ndarray | None = None
+    dist: np.ndarray | None = None
     inliers: np.ndarray | None = None  # (N,) bool, from RANSAC
     meta: dict = field(default_factory=dict)
 
@@ -114,17 +129,33 @@ class TableCalibration:
             self.K = np.asarray(self.K, dtype=float)
             if self.K.shape != (3, 3) or not np.all(np.isfinite(self.K)) or self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
                 raise CalibrationError(f"K must be a 3x3 camera matrix with positive focal lengths, got {self.K!r}")
+        if self.dist is not None:
+            self.dist = np.asarray(self.dist, dtype=float).ravel()
+            _undistort(self.pixels[:1], self.K, self.dist)  # checks K and dist
 
     # --- the map -------------------------------------------------------------------------------------
     def to_table(self, pixels, height: float = 0.0) -> np.ndarray:
         """Pixels (M, 2) -> table (M, 2) metres of the points seen there at ``height`` m above the table."""
         p = _points("pixels", pixels)
-        return _apply(self._H_at(height), p)
+        return _apply(self._H_at(height), self.undistort(p))
 
     def to_pixels(self, table_xy, height: float = 0.0) -> np.ndarray:
         """Table points (M, 2) metres, ``height`` m above the table -> pixels (M, 2)."""
         p = _points("table_xy", table_xy)
-        return _apply(np.linalg.inv(self._H_at(height)), p)
+        return self.distort(_apply(np.linalg.inv(self._H_at(height)), p))
+
+    def undistort(self, pixels) -> np.ndarray:
+        """Measured pixels (M, 2) -> where an ideal pinhole camera with the same K would see them."""
+        return _undistort(pixels, self.K, self.dist)
+
+    def distort(self, pixels) -> np.ndarray:
+        """Ideal pinhole pixels (M, 2) -> where the real lens puts them (inverse of ``undistort``)."""
+        p = np.asarray(pixels, float).reshape(-1, 2)
+        if self.dist is None:
+            return p
+        rays = np.c_[p, np.ones(len(p))] @ np.linalg.inv(self.K).T
+        out, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), self.K, self.dist)
+        return out.reshape(-1, 2)
 
     def _H_at(self, height: float) -> np.ndarray:
         """Pixel -> table homography for the plane z = height."""
@@ -206,6 +237,8 @@ class TableCalibration:
         }
         if self.K is not None:
             d["K"] = self.K.tolist()
+        if self.dist is not None:
+            d["dist"] = self.dist.tolist()
         return d
 
     def save(self, path=None) -> Path:
@@ -234,6 +267,7 @@ class TableCalibration:
                 table_xy=d["table_xy_m"],
                 method=d["method"],
                 K=d.get("K"),
+                dist=d.get("dist"),
                 inliers=d.get("inliers"),
                 meta=d.get("meta", {}),
             )
@@ -241,12 +275,12 @@ class TableCalibration:
             raise CalibrationError(f"{path} lacks the field {e}") from None
 
 
-def fit_homography(pixels, table_xy, K=None, ransac_px: float = 3.0) -> TableCalibration:
+def fit_homography(pixels, table_xy, K=None, ransac_px: float = 3.0, dist=None) -> TableCalibration:
     """Homography from N >= 4 pixel points (N, 2) to table points (N, 2) in metres.
 
     N = 4 is an exact fit (no check left: verify with a fifth point). N > 4: RANSAC with an inlier
     threshold of ``ransac_px`` pixels, then a least-squares refinement on the inliers. ``K`` (3x3)
-    enables the height correction.
+    enables the height correction; ``dist`` (with K) corrects lens distortion.
     """
     px = _points("pixels", pixels, min_count=4)
     xy = _points("table_xy", table_xy, min_count=4)
@@ -254,15 +288,16 @@ def fit_homography(pixels, table_xy, K=None, ransac_px: float = 3.0) -> TableCal
         raise CalibrationError(f"pixels and table_xy differ in length: {len(px)} and {len(xy)}")
     _check_spread("table_xy", xy, "in metres")
     _check_spread("pixels", px, "in the image")
+    ideal = _undistort(px, K, dist)
     if len(px) == 4:
-        G, inl = cv2.findHomography(xy, px, 0)
+        G, inl = cv2.findHomography(xy, ideal, 0)
         inliers = np.ones(4, bool)
     else:
-        G, inl = cv2.findHomography(xy, px, cv2.RANSAC, ransac_px, maxIters=2000, confidence=0.999)
+        G, inl = cv2.findHomography(xy, ideal, cv2.RANSAC, ransac_px, maxIters=2000, confidence=0.999)
         inliers = None if inl is None else inl.ravel().astype(bool)
     if G is None or not np.all(np.isfinite(G)) or inliers is None or inliers.sum() < 4:
         raise CalibrationError("no homography fits these points (are pixels and table points in the same order?)")
-    return TableCalibration(np.linalg.inv(G), px, xy, "homography", K, inliers)
+    return TableCalibration(np.linalg.inv(G), px, xy, "homography", K, dist, inliers)
 
 
 def fit_three_point(origin_px, xmax_px, ymax_px, x_max_m: float = RIG_2018_X_MAX, y_max_m: float = RIG_2018_Y_MAX,
@@ -336,7 +371,7 @@ def detect_aruco(image_bgr, dictionary: str = ARUCO_DICTIONARY) -> dict[int, np.
 
 
 def fit_aruco(image_bgr, layout: dict, side_m: float, K=None, dictionary: str = ARUCO_DICTIONARY,
-              ransac_px: float = 3.0) -> TableCalibration:
+              ransac_px: float = 3.0, dist=None) -> TableCalibration:
     """One-shot calibration from printed ArUco markers lying flat on the table.
 
     ``layout`` {marker id: (x, y) centre in metres}, every marker ``side_m`` wide (the black square) and
@@ -354,7 +389,7 @@ def fit_aruco(image_bgr, layout: dict, side_m: float, K=None, dictionary: str = 
         )
     pixels = np.concatenate([found[i] for i in used])
     table = np.concatenate([aruco_corners_xy(layout[i], side_m) for i in used])
-    cal = fit_homography(pixels, table, K=K, ransac_px=ransac_px)
+    cal = fit_homography(pixels, table, K=K, ransac_px=ransac_px, dist=dist)
     cal.meta["aruco_ids"] = used
     return cal
 

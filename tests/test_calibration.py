@@ -164,6 +164,8 @@ def test_save_and_load(tmp_path, monkeypatch):
     back = TableCalibration.load(path)
     assert np.allclose(back.H, cal.H) and np.allclose(back.K, K) and back.method == "homography"
     assert np.allclose(back.to_table([[300, 200]], height=0.02), cal.to_table([[300, 200]], height=0.02))
+    lens = fit_homography(px_of(T, GRID[::7]), GRID[::7], K=K, dist=[-0.1, 0.01, 0, 0, 0])
+    assert np.allclose(TableCalibration.load(lens.save(tmp_path / "lens.json")).dist, lens.dist)
     monkeypatch.setattr(calibration, "DEFAULT_PATH", tmp_path / "default" / "table_calibration.json")
     assert cal.save() == tmp_path / "default" / "table_calibration.json"
     assert np.allclose(TableCalibration.load().H, cal.H)
@@ -273,3 +275,30 @@ def test_printed_rig_sheet_calibrates_a_tilted_camera():
         rig_sheet({"bad": layout[0]})
     with pytest.raises(CalibrationError, match="off the sheet"):
         rig_sheet({"bad": (0.5, 0.0)})
+
+
+def test_lens_distortion_is_corrected_when_known():
+    dist = np.array([-0.2, 0.05, 0.0, 0.0, 0.0])  # a typical webcam's barrel distortion
+    T = view(25, yaw=10)
+    Tc = np.linalg.inv(T)
+
+    def seen_through_lens(xy):
+        pts = np.c_[np.asarray(xy, float), np.zeros(len(xy))]
+        out, _ = cv2.projectPoints(pts, cv2.Rodrigues(Tc[:3, :3])[0], Tc[:3, 3], K, dist)
+        return out.reshape(-1, 2)
+
+    wide = np.array([[-0.1, -0.04], [0.29, -0.04], [-0.1, 0.3], [0.29, 0.3]])  # a table most of the image wide
+    gx, gy = np.meshgrid(np.linspace(-0.1, 0.29, 14), np.linspace(-0.04, 0.3, 12))
+    grid = np.c_[gx.ravel(), gy.ravel()]
+    plain = fit_homography(seen_through_lens(wide), wide)
+    e_plain = 1000 * np.linalg.norm(plain.to_table(seen_through_lens(grid)) - grid, axis=1)
+    corrected = fit_homography(seen_through_lens(wide), wide, K=K, dist=dist)
+    e_corr = 1000 * np.linalg.norm(corrected.to_table(seen_through_lens(grid)) - grid, axis=1)
+    assert e_plain.max() > 2.0 and e_corr.max() < 1e-3
+    assert np.allclose(corrected.to_pixels(grid), seen_through_lens(grid), atol=1e-4)
+    assert corrected.reprojection_error_px < 1e-4
+    refs = wide
+    with pytest.raises(CalibrationError, match="need the camera matrix K"):
+        fit_homography(seen_through_lens(refs), refs, dist=dist)
+    with pytest.raises(CalibrationError, match="distortion coefficients"):
+        fit_homography(seen_through_lens(refs), refs, K=K, dist=[0.1, 0.2])
