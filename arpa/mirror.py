@@ -148,7 +148,7 @@ def frame_trajectory(model, widths_us, frame_s: float = 0.02) -> Trajectory:
 
 
 def running_median(x, width: int = 5) -> np.ndarray:
-    """Running median along the first axis over `width` samples (odd; ends padded with the end values).
+    """Running median along the first axis over `width` samples (odd; the ends mirrored).
 
     Applied to a tracking error it removes pulse jitter, glitches shorter than width / 2 frames, and keeps
     any error that lasts longer: a lag, a wrong speed, a frame slip.
@@ -157,7 +157,10 @@ def running_median(x, width: int = 5) -> np.ndarray:
         raise ValueError(f"width must be an odd number of samples, got {width}")
     x = np.asarray(x, dtype=float)
     h = width // 2
-    padded = np.concatenate([np.repeat(x[:1], h, axis=0), x, np.repeat(x[-1:], h, axis=0)]) if len(x) else x
+    if len(x) == 0:
+        return x.copy()
+    pad = [(h, h)] + [(0, 0)] * (x.ndim - 1)
+    padded = np.pad(x, pad, mode="reflect" if len(x) > h else "edge")
     return np.median(np.stack([padded[k : k + len(x)] for k in range(width)]), axis=0)
 
 

@@ -16,19 +16,45 @@ goes; with ``realtime=True`` it follows the wall clock instead. Base frame = pyb
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
+import os
+import sys
 import time
 
 import numpy as np
-import pybullet as p
-from pybullet_utils.bullet_client import BulletClient
 
-from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles
-from arpa.mirror import Trajectory
-from arpa.model import ArmModel, load_arm
-from arpa.motion import FRAME_MS, ServoStepper
-from arpa.sim_camera import CameraConfig, Light, SimCamera
-from arpa.urdf import urdf_path
+
+@contextlib.contextmanager
+def _quiet_c_output(fds=(1,)):
+    """Silence what C code prints on these file descriptors (pybullet's 'argv[0]=' and build banner)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(fd) for fd in fds]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    for fd in fds:
+        os.dup2(devnull, fd)
+    try:
+        yield
+    finally:
+        ctypes.CDLL(None).fflush(None)  # C's stdio buffers, before the descriptors point back
+        for fd, old in zip(fds, saved):
+            os.dup2(old, fd)
+            os.close(old)
+        os.close(devnull)
+
+
+with _quiet_c_output((1, 2)):
+    import pybullet as p
+from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles  # noqa: E402
+from arpa.mirror import Trajectory  # noqa: E402
+from arpa.model import ArmModel, load_arm  # noqa: E402
+from arpa.motion import FRAME_MS, ServoStepper  # noqa: E402
+from arpa.sim_camera import CameraConfig, Light, SimCamera  # noqa: E402
+from arpa.urdf import urdf_path  # noqa: E402
 
 __all__ = ["Twin", "CameraConfig", "Light", "SimCamera", "MARKER_RED", "TABLE_SIZE", "TABLE_CENTER"]
 
@@ -63,7 +89,8 @@ class Twin(ArmInterface):
         self.drive, self.realtime, self.table_z = drive, bool(realtime), float(table_z)
         self.table_size = (float(table_size[0]), float(table_size[1]))
         self.table_center = (float(table_center[0]), float(table_center[1]))
-        self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        with _quiet_c_output():
+            self._client = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         c = self._client
         c.setGravity(0, 0, -9.81)
         c.setTimeStep(PHYSICS_STEP_S)

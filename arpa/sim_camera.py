@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pybullet as p
 
 
 @dataclass(frozen=True)
@@ -116,6 +115,7 @@ class SimCamera:
     """The twin's camera: ``render()`` a BGR image, ``project()`` base-frame points to pixels."""
 
     def __init__(self, client, config: CameraConfig | None = None):
+        """client: a pybullet_utils BulletClient (the twin's)."""
         self._client = client
         self.configure(config or CameraConfig())
 
@@ -152,14 +152,14 @@ class SimCamera:
             self.height,
             viewMatrix=self._view,
             projectionMatrix=self._proj,
-            renderer=p.ER_TINY_RENDERER,
+            renderer=self._client.ER_TINY_RENDERER,
             lightDirection=list(light.direction),
             lightColor=list(light.color),
             lightAmbientCoeff=light.ambient,
             lightDiffuseCoeff=light.diffuse,
             lightSpecularCoeff=light.specular,
             shadow=int(light.shadow),
-            flags=p.ER_NO_SEGMENTATION_MASK,
+            flags=self._client.ER_NO_SEGMENTATION_MASK,
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)
         return np.ascontiguousarray(rgba[:, :, 2::-1])

@@ -34,12 +34,13 @@ with warnings.catch_warnings():  # pyzmq, imported by meshcat, warns about its o
 
 from arpa.kinematics import joint_frames, tip_position
 from arpa.model import ArmModel, load_arm
-from arpa.sim import TABLE_CENTER, TABLE_RGB, TABLE_SIZE, TABLE_THICKNESS
+from arpa.sim import TABLE_CENTER, TABLE_SIZE, TABLE_THICKNESS
 from arpa.urdf import urdf_path
 
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 ROOT = "arpa"
 MARKER_RED = 0xD90D0D
+TABLE_COLOR = 0xA88B66
 DEFAULT_CAMERA_POSITION = (0.5, 0.3, -0.35)  # the viewer's camera in three.js (y-up) axes: base x, z, -y
 
 
@@ -189,7 +190,8 @@ class ArmView:
                 node.set_transform(v.origin @ _Y_TO_Z)
         if table:  # the twin's table: same size and place
             (sx, sy), (cx, cy) = TABLE_SIZE, TABLE_CENTER
-            root["table"].set_object(g.Box([sx, sy, TABLE_THICKNESS]), g.MeshLambertMaterial(color=_hex(TABLE_RGB)))
+            # a wood tone, darker than the twin's grey table, so the aluminium brackets stand out in 3-D
+            root["table"].set_object(g.Box([sx, sy, TABLE_THICKNESS]), g.MeshLambertMaterial(color=TABLE_COLOR))
             root["table"].set_transform(_translation([cx, cy, table_z - TABLE_THICKNESS / 2 - 1e-4]))
         self.vis["/Grid"].set_property("visible", False)  # the table is the ground
         self.set_view(camera_position or DEFAULT_CAMERA_POSITION)
@@ -272,9 +274,13 @@ class ArmView:
             raise ValueError(f"need times (N,) and qs (N, 5); got {times.shape} and {qs.shape}")
         if np.any(np.diff(times) < 0):
             raise ValueError("times must not decrease")
+        # keyframes: every sample where the arm moves, plus the first and last of each still stretch
+        moved = np.any(np.diff(qs, axis=0) != 0, axis=1)
+        keep = np.ones(len(qs), dtype=bool)
+        keep[1:-1] = moved[:-1] | moved[1:]
         anim = Animation(default_framerate=fps)
         t0 = times[0]
-        for t, q in zip(times, qs):
+        for t, q in zip(times[keep], qs[keep]):
             with anim.at_frame(self.vis, int(round((t - t0) * fps))) as frame:
                 for link, T in link_poses(self.arm, q).items():
                     frame[ROOT]["arm"][link].set_transform(np.asarray(T, dtype=np.float64))

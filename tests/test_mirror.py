@@ -115,6 +115,7 @@ def test_a_mirror_needs_arms():
 
 def test_running_median_removes_short_spikes_only():
     x = np.zeros((14, 5))
+    x[0, 0] = 3.0  # at the very start: removed too
     x[3, 1] = 5.0  # one frame: removed
     x[6:8, 2] = 2.0  # two frames: removed by a width of 5
     x[9:12, 3] = 1.0  # three frames: kept
@@ -123,6 +124,7 @@ def test_running_median_removes_short_spikes_only():
     assert np.array_equal(running_median(x, 3)[:, 2], x[:, 2])  # width 3 keeps the two-frame one
     with pytest.raises(ValueError):
         running_median(x, 4)
+    assert running_median(np.ones((2, 5))).shape == (2, 5) and running_median(np.zeros((0, 5))).shape == (0, 5)
 
 
 def test_tracking_error_matches_frames_after_each_command():

@@ -108,6 +108,18 @@ def test_replay_page_animates_the_recorded_motion(tmp_path):
     assert np.allclose(last["value"], tip_position(ARM, qs[-1]))
 
 
+def test_replay_keeps_the_ends_of_still_stretches_only():
+    times = np.arange(0, 3.0, 0.02)
+    ramp = np.clip((times - 1.0) / 0.5, 0, 1)  # still 1 s, moving 0.5 s, still 1.5 s
+    qs = ramp[:, None] * Q
+    anim = [c for c in page_commands(replay_html(ARM, times, qs)) if c["type"] == "set_animation"][0]
+    keys = next(a for a in anim["animations"] if a["path"] == "/meshcat/arpa/arm/tip")["clip"]["tracks"][0]["keys"]
+    frames = [k["time"] for k in keys]
+    moving = int(np.count_nonzero(np.diff(ramp)))
+    assert len(frames) <= moving + 4 and frames[0] == 0 and frames[-1] == round(times[-1] * 50)
+    assert 50 in frames  # the last still frame before the move: the arm must not start drifting early
+
+
 @pytest.mark.parametrize(
     "times, qs", [(np.arange(3), np.zeros((2, 5))), ([0.0, 0.1, 0.05], np.zeros((3, 5))), ([], np.zeros((0, 5)))]
 )
