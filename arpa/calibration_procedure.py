@@ -132,13 +132,14 @@ def measure_point(source, name: str, table_xy, frames: int = 30, settle_frames: 
 
 
 def run_calibration(source, reference_xy, place=None, frames_per_point: int = 30, verify_xy=RIG_2018_VERIFY,
-                    K=None, tolerance_mm: float = 5.0, out=sys.stdout, **measure_options):
+                    K=None, dist=None, tolerance_mm: float = 5.0, out=sys.stdout, **measure_options):
     """Calibrate the camera to the table; returns ``(TableCalibration, CalibrationReport)``.
 
     ``reference_xy``: {name: (x, y)} or a list of (x, y) in metres, at least 4 not on one line, e.g.
     ``RIG_2018_POINTS`` (its origin is the arm's base axis: under the arm, so use other points there). ``place(name, xy)`` puts the marker there (None: ask the student).
     ``verify_xy``: a point measured after the fit to check it (None: skip). ``K``: camera matrix for the
-    height correction (default ``source.K``). Extra options go to ``measure_point``.
+    height correction (default ``source.K``); ``dist``: its lens distortion coefficients, if measured.
+    Extra options go to ``measure_point``.
     """
     if isinstance(reference_xy, dict):
         refs = dict(reference_xy)
@@ -158,7 +159,7 @@ def run_calibration(source, reference_xy, place=None, frames_per_point: int = 30
         )
     pixels = np.array([m.pixel for m in report.points])
     table = np.array([m.table_xy for m in report.points])
-    cal = fit_homography(pixels, table, K=getattr(source, "K", None) if K is None else K)
+    cal = fit_homography(pixels, table, K=getattr(source, "K", None) if K is None else K, dist=dist)
     cal.meta["points"] = [m.name for m in report.points]
     if not cal.inliers.all():
         outliers = [m.name for m, ok in zip(report.points, cal.inliers) if not ok]
