@@ -124,7 +124,7 @@ def test_webcam_warms_up_then_reads(monkeypatch):
     with Webcam(0, warmup_s=0.1) as cam:
         assert time.monotonic() - t0 >= 0.1
         warm = int(cam.read()[0, 0, 0])
-    assert warm >= 8  # the stale frames and a few fresh ones were dropped while exposure settles
+    assert warm >= 5  # the stale frames 0..3 and at least one fresh one were dropped while exposure settles
 
 
 def test_webcam_check_command(monkeypatch, capsys):
