@@ -141,7 +141,7 @@ def _best_placement(xs, ok, size, z, reach, step):
         k = int(np.argmax(cov))
         if cov[k] > best_cov:
             best_cov = float(cov[k])
-            best = Rig(origin=(float(ox[k]), float(oy[k])), yaw=float(yaw[k]), size=(w, h), z=z)
+            best = Rig(origin=(float(ox[k]), float(oy[k])), yaw=float(yaw[k]), size=(float(w), float(h)), z=float(z))
     return best, best_cov
 
 
