@@ -32,5 +32,11 @@ test-notebooks: setup
 urdf: setup
 	$(PY) -m arpa urdf
 
+firmware:
+	$(MAKE) -C firmware
+
+bench: setup
+	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
 clean:
 	rm -rf $(VENV) .pytest_cache

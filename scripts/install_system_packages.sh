@@ -3,7 +3,7 @@
 # As root it installs what is missing; otherwise it says what to install and the tests that need
 # them are skipped with a reason.
 set -euo pipefail
-PACKAGES=(make gcc gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev chromium)
+PACKAGES=(make gcc gcc-avr avr-libc arduino-core-avr arduino-builder simavr libsimavr-dev chromium)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
