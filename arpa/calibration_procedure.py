@@ -86,8 +86,9 @@ def ask_student(name, xy):
     input(f"Put the marker on the {name} point ({xy[0]:.3f}, {xy[1]:.3f}) m, take your hand away, press Enter: ")
 
 
-def progress_bar(done: int, total: int, label: str, out=sys.stdout, width: int = 30) -> None:
-    """One-line text progress bar, redrawn in place with a carriage return."""
+def progress_bar(done: int, total: int, label: str, out="stdout", width: int = 30) -> None:
+    """One-line text progress bar, redrawn in place with a carriage return (out: a stream or "stdout")."""
+    out = sys.stdout if out == "stdout" else out
     n = int(width * done / total)
     out.write(f"\r{label:>12} [{'#' * n}{'.' * (width - n)}] {done}/{total}")
     if done == total:
@@ -96,10 +97,11 @@ def progress_bar(done: int, total: int, label: str, out=sys.stdout, width: int =
 
 
 def measure_point(source, name: str, table_xy, frames: int = 30, settle_frames: int = 3, min_found: float = 0.8,
-                  max_spread_px: float = 1.5, detect=detect_markers, out=sys.stdout) -> PointMeasurement:
+                  max_spread_px: float = 1.5, detect=detect_markers, out="stdout") -> PointMeasurement:
     """Average the largest marker's centre over ``frames`` frames; raise CalibrationError if unusable.
 
     ``settle_frames`` frames are read and dropped first (exposure, a hand leaving the view, old frames).
+    ``out``: where the progress bar goes, a text stream, "stdout" (the current sys.stdout) or None (silent).
     """
     if frames < 1:
         raise ValueError(f"frames must be >= 1, got {frames}")
@@ -132,7 +134,7 @@ def measure_point(source, name: str, table_xy, frames: int = 30, settle_frames: 
 
 
 def run_calibration(source, reference_xy, place=None, frames_per_point: int = 30, verify_xy=RIG_2018_VERIFY,
-                    K=None, dist=None, tolerance_mm: float = 5.0, out=sys.stdout, **measure_options):
+                    K=None, dist=None, tolerance_mm: float = 5.0, out="stdout", **measure_options):
     """Calibrate the camera to the table; returns ``(TableCalibration, CalibrationReport)``.
 
     ``reference_xy``: {name: (x, y)} or a list of (x, y) in metres, at least 4 not on one line, e.g.
