@@ -200,8 +200,12 @@ def _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch):
     c = cf.choose(pa, target[None], None if pitch is None else np.array([pitch]),
                   None if seed is None else seed[None])
     if c.ok[0]:
-        return _result(arm, c.q[0], target, None if pitch is None else float(c.pitch[0]), "closed_form",
-                       hand=float(c.hand_pitch[0]))
+        # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
+        q = c.q[0]
+        error = float(np.linalg.norm(cf.tip_positions(pa, q) - target))
+        ok = error <= TOL and bool(arm.within_limits(q))
+        return IKResult(ok=ok, q=q, error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
+                        pitch=float(c.pitch[0]), hand_pitch=float(c.hand_pitch[0]), method="closed_form")
     return _best_effort(arm, target, pitch, seed, closed_form_reason(arm, pa, target, pitch, c))
 
 

@@ -252,9 +252,10 @@ def _acos_or_nan(k):
 def hand_intervals(pa: PlanarArm, q1, R, H, phi4):
     """Exact feasible hand-angle intervals for given base branches and pointer angle, all broadcast.
 
-    Returns (mid, width, q) with a trailing (18, 2) = (interval, elbow branch): mid the interval middle
-    (in-plane phi3), width its length (0 where the interval is infeasible), q (..., 18, 2, 5) the joints
-    at the middle, plus the least limit violation seen (..., ) for the reason messages.
+    Returns (mid, width, qp, worst) with a trailing (18, 2) = (interval, elbow branch): mid the interval
+    middle (in-plane phi3), width its length (0 where the interval is infeasible), qp (..., 18, 2, 4) joints
+    2..5 at the middle (joint 1 is q1), worst the largest limit violation there (rad; inf if no geometric
+    solution), which the reason messages use.
     """
     L4 = pa.lengths[3]
     p5r = R - L4 * np.sin(phi4)
@@ -272,12 +273,13 @@ def hand_intervals(pa: PlanarArm, q1, R, H, phi4):
     elbow = np.array([1.0, -1.0])
     qp, valid = planar_joints(pa, R[..., None, None], H[..., None, None], phi4[..., None, None],
                               mid[..., None], elbow)
-    q = np.concatenate([np.broadcast_to(q1[..., None, None, None], qp.shape[:-1] + (1,)), qp], axis=-1)
-    excess = np.where(valid[..., None], _limit_excess(pa, q), np.inf)
-    worst = np.max(excess, axis=-1)
+    lim = pa.limits
+    over = np.max(np.maximum(lim[1:, 0] - qp, qp - lim[1:, 1]), axis=-1)
+    over1 = np.maximum(lim[0, 0] - q1, q1 - lim[0, 1])[..., None, None]
+    worst = np.where(valid, np.maximum(np.maximum(over, over1), 0.0), np.inf)
     feasible = present[..., None] & (worst <= _ANGLE_TOL)
     width = np.where(feasible, width[..., None], 0.0)
-    return mid, width, q, worst
+    return mid, width, qp, worst
 
 
 def planar_target(pa: PlanarArm, targets, yaw_default=0.0):
@@ -326,28 +328,33 @@ def _pick(pa, q1, R, H, sigma, pitches, seeds):
     and the least limit violation seen with its (unclipped) joints.
     """
     phi4 = _pointer_phi(pa, sigma[:, None, :], pitches[..., None])
-    mid, width, q, worst = hand_intervals(pa, q1[:, None, :], R[:, None, :], H[:, None, :], phi4)
+    mid, width, qp, worst = hand_intervals(pa, q1[:, None, :], R[:, None, :], H[:, None, :], phi4)
     n, g = width.shape[:2]
+    n_int = mid.shape[-1]
     flat_w = width.reshape(n, g, -1)
-    flat_q = q.reshape(n, g, -1, 5)
+    flat_qp = qp.reshape(n, g, -1, 4)
     if seeds is None:
         score = flat_w
     else:
-        d = _wrap(flat_q - seeds[:, None, None, :])
-        score = np.where(flat_w > 0, -np.sum(d * d, axis=-1), -np.inf)
+        d = _wrap(qp - seeds[:, None, None, None, None, 1:])
+        d1 = _wrap(q1 - seeds[:, :1])[:, None, :, None, None]
+        dist = (np.sum(d * d, axis=-1) + d1 * d1).reshape(n, g, -1)
+        score = np.where(flat_w > 0, -dist, -np.inf)
+
+    def joints(index):
+        planar = np.take_along_axis(flat_qp, index[..., None, None], axis=-2)[..., 0, :]
+        base = q1[np.arange(n)[:, None], index // (2 * n_int)]
+        return np.concatenate([base[..., None], planar], axis=-1)
+
     best = np.argmax(score, axis=-1)
     chosen_w = np.take_along_axis(flat_w, best[..., None], axis=-1)[..., 0]
-    chosen_q = np.take_along_axis(flat_q, best[..., None, None], axis=-2)[..., 0, :]
     k = best // 2  # index over (branch, interval); the elbow branch is the last axis
-    n_int = mid.shape[-1]
     chosen_mid = np.take_along_axis(mid.reshape(n, g, -1), k[..., None], axis=-1)[..., 0]
-    chosen_sigma = np.take_along_axis(sigma, k // n_int, axis=-1)
-    chosen_hand = _pitch_of(chosen_sigma, chosen_mid)
+    chosen_hand = _pitch_of(sigma[np.arange(n)[:, None], k // n_int], chosen_mid)
     flat_worst = worst.reshape(n, g, -1)
     wi = np.argmin(flat_worst, axis=-1)
     worst_val = np.take_along_axis(flat_worst, wi[..., None], axis=-1)[..., 0]
-    worst_q = np.take_along_axis(flat_q, wi[..., None, None], axis=-2)[..., 0, :]
-    return chosen_w, chosen_q, chosen_hand, worst_val, worst_q
+    return chosen_w, joints(best), chosen_hand, worst_val, joints(wi)
 
 
 def _usable_branches(pa, q1, R, H, sigma):
@@ -361,9 +368,21 @@ def _usable_branches(pa, q1, R, H, sigma):
     return take(q1), take(R), take(H), sigma[k]
 
 
-def choose(pa: PlanarArm, targets, pitch=None, seeds=None, chunk=32) -> Choice:
+BATCH = 1024  # targets per vectorized pass: larger arrays fall out of the CPU cache and run slower
+
+
+def choose(pa: PlanarArm, targets, pitch=None, seeds=None) -> Choice:
     """The default closed-form choice for targets (N, 3); pitch None (free) or (N,) radians; seeds (N, 5) or None."""
     targets = np.asarray(targets, dtype=float)
+    n = targets.shape[0]
+    if n <= BATCH:
+        return _choose(pa, targets, pitch, seeds)
+    parts = [_choose(pa, targets[i:i + BATCH], None if pitch is None else pitch[i:i + BATCH],
+                     None if seeds is None else seeds[i:i + BATCH]) for i in range(0, n, BATCH)]
+    return Choice(*(np.concatenate([getattr(c, f) for c in parts]) for f in Choice.__dataclass_fields__))
+
+
+def _choose(pa: PlanarArm, targets, pitch, seeds, chunk=32) -> Choice:
     n = targets.shape[0]
     yaw_default = 0.0 if seeds is None else seeds[:, 0]
     q1, R, H, sigma, inside = planar_target(pa, targets, yaw_default)
@@ -486,10 +505,10 @@ def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
         facing = np.repeat([True, False], 2)
         el = np.tile(elbow, 2)
         return q, okl, facing, el, np.full(4, float(hand_pitch))
-    mid, width, q, _ = hand_intervals(pa, q1, R, H, phi4)
+    mid, width, qp, _ = hand_intervals(pa, q1, R, H, phi4)
     keep = (width > 0) & inside[0]
     s_idx, i_idx, e_idx = np.nonzero(keep)
-    qs = q[s_idx, i_idx, e_idx]
+    qs = np.column_stack([q1[s_idx], qp[s_idx, i_idx, e_idx]])
     return (qs, np.ones(len(qs), bool), s_idx == 0, np.array([1.0, -1.0])[e_idx],
             _pitch_of(sigma[s_idx], mid[s_idx, i_idx]))
 
