@@ -25,6 +25,13 @@ import time
 
 import numpy as np
 
+from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles
+from arpa.mirror import Trajectory
+from arpa.model import ArmModel, load_arm
+from arpa.motion import FRAME_MS, ServoStepper
+from arpa.sim_camera import CameraConfig, Light, SimCamera
+from arpa.urdf import urdf_path
+
 
 @contextlib.contextmanager
 def _quiet_c_output(fds=(1,)):
@@ -47,14 +54,7 @@ def _quiet_c_output(fds=(1,)):
 
 with _quiet_c_output((1, 2)):
     import pybullet as p
-from pybullet_utils.bullet_client import BulletClient  # noqa: E402
-
-from arpa.arm_interface import ArmInterface, command_pulses, pulses_to_angles  # noqa: E402
-from arpa.mirror import Trajectory  # noqa: E402
-from arpa.model import ArmModel, load_arm  # noqa: E402
-from arpa.motion import FRAME_MS, ServoStepper  # noqa: E402
-from arpa.sim_camera import CameraConfig, Light, SimCamera  # noqa: E402
-from arpa.urdf import urdf_path  # noqa: E402
+    from pybullet_utils.bullet_client import BulletClient
 
 __all__ = ["Twin", "CameraConfig", "Light", "SimCamera", "MARKER_RED", "TABLE_SIZE", "TABLE_CENTER"]
 

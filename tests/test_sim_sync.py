@@ -35,7 +35,7 @@ def run(request):
     with simulated(realtime=realtime) as sim:
         serial = SerialArm(sim.port)
         twin = Twin(serial.model, realtime=realtime)
-        mirror = Mirror([serial, twin], poll_s=0.05)
+        mirror = Mirror([serial, twin], poll_s=0.2)  # few requests while moving: few jittered pulses
         first_frames = []
         for q, duration in COMMANDS:
             mirror.move_to(q, duration)
