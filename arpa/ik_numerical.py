@@ -18,7 +18,9 @@ from arpa.model import ArmModel
 
 PITCH_WEIGHT = 0.1  # metres per radian: 1 rad of pitch error costs like 0.1 m of position error
 TOL = 1e-10  # metres (and radians times PITCH_WEIGHT): converged below this residual
-READY = np.array([0.0, 0.3, 0.6, 0.6, 0.3])  # default start, bent forwards: home (straight up) is singular
+READY = np.array([0.0, 0.3, 0.6, 0.6, 0.3])  # a start bent forwards: home (straight up) is singular
+LIBRARY_SIZE = 256  # seeded in-limit poses to start from (their tips are computed once per arm)
+FIRST_STARTS = 4  # starts refined side by side in the first pass
 
 
 def pointer_pitch_from_frames(frames):
@@ -61,9 +63,10 @@ def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
     return res, J
 
 
-def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL):
+def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL, group=None):
     """Run Levenberg-Marquardt from starts q0 (M, 5) towards targets (M, 3) [and pitches (M,), NaN = free].
 
+    group (M,) ints: starts of the same problem; once one converges the others stop.
     Returns q (M, 5) within limits, the residual norm (M,) and the number of iterations used.
     """
     lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
@@ -104,38 +107,74 @@ def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL):
         lam[ia] = np.maximum(lam[ia] / 3.0, 1e-12)
         lam[active[~good]] *= 8.0
         keep = (cost[active] > tol * tol) & (lam[active] < 1e6)
+        if group is not None and not keep.all():
+            done = np.unique(group[active[cost[active] <= tol * tol]])
+            keep &= ~np.isin(group[active], done)
         active = active[keep]
     return q, np.sqrt(cost), it
 
 
 def solve_batch(arm: ArmModel, targets, pitch=None, seeds=None, restarts=32, tol=TOL, max_iter=60, rng_seed=0):
-    """Numerical IK for targets (N, 3) [pitch (N,) or None]: first from seeds (N, 5) (READY if None) with
-    the base turned towards the target,, then
-    up to ``restarts`` random in-limit starts for the problems that have not converged.
+    """Numerical IK for targets (N, 3) [pitch (N,) or None].
 
-    Returns q (N, 5) within limits (the best attempt), residual (N,), converged mask (N,).
+    First pass, run side by side: the seed (N, 5) if given, and the poses of a fixed library of in-limit
+    configurations whose tips lie nearest the target (in distance from the base axis and height), each
+    with the base turned towards the target. Then up to ``restarts`` random in-limit starts for the
+    problems that have not converged. Returns q (N, 5) within limits (the best attempt), residual (N,),
+    converged mask (N,).
     """
     targets = np.asarray(targets, dtype=float)
     n = targets.shape[0]
     lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
-    starts = np.broadcast_to(READY, (n, 5)) if seeds is None else np.asarray(seeds, dtype=float)
-    q, res, _ = refine(arm, face_target(arm, starts, targets), targets, pitch, max_iter, tol)
+    pitch = None if pitch is None else np.asarray(pitch, dtype=float)
+    starts = nearest_starts(arm, targets, FIRST_STARTS - (seeds is not None))
+    if seeds is not None:
+        starts = np.concatenate([np.asarray(seeds, dtype=float)[:, None, :], starts], axis=1)
+    q, res = _best_of(arm, starts, targets, pitch, max_iter, tol)
     rng = np.random.default_rng(rng_seed)
     batch = 8
     for _ in range(0, restarts, batch):
         todo = np.flatnonzero(res > tol)
         if todo.size == 0:
             break
-        rep = np.repeat(todo, batch)
-        tries = face_target(arm, rng.uniform(lo, hi, (rep.size, 5)), targets[rep])
-        qt, rt, _ = refine(arm, tries, targets[rep], None if pitch is None else np.asarray(pitch)[rep], max_iter, tol)
-        rt = rt.reshape(todo.size, batch)
-        k = np.argmin(rt, axis=1)
-        best = rt[np.arange(todo.size), k]
-        better = best < res[todo]
-        res[todo[better]] = best[better]
-        q[todo[better]] = qt.reshape(todo.size, batch, 5)[np.arange(todo.size), k][better]
+        tries = rng.uniform(lo, hi, (todo.size, batch, 5))
+        qt, rt = _best_of(arm, tries, targets[todo], None if pitch is None else pitch[todo], max_iter, tol)
+        better = rt < res[todo]
+        res[todo[better]] = rt[better]
+        q[todo[better]] = qt[better]
     return q, res, res <= tol
+
+
+def _best_of(arm, starts, targets, pitch, max_iter, tol):
+    """Refine K starts per target (N, K, 5) side by side; the best result per target: q (N, 5), residual (N,)."""
+    n, k = starts.shape[:2]
+    rep = np.repeat(np.arange(n), k)
+    s = face_target(arm, starts.reshape(-1, 5), targets[rep])
+    q, res, _ = refine(arm, s, targets[rep], None if pitch is None else pitch[rep], max_iter, tol, group=rep)
+    res = res.reshape(n, k)
+    j = np.argmin(res, axis=1)
+    return q.reshape(n, k, 5)[np.arange(n), j], res[np.arange(n), j]
+
+
+_LIBRARY: dict[int, tuple[ArmModel, np.ndarray, np.ndarray]] = {}
+
+
+def nearest_starts(arm: ArmModel, targets, k):
+    """k start poses per target (N, k, 5): library poses whose tips are nearest in (radius, height)."""
+    hit = _LIBRARY.get(id(arm))
+    if hit is None or hit[0] is not arm:
+        rng = np.random.default_rng(12345)
+        poses = np.vstack([READY, rng.uniform(arm.joint_limits[:, 0], arm.joint_limits[:, 1], (LIBRARY_SIZE - 1, 5))])
+        tips = joint_frames(arm, poses)[:, -1, :3, 3]
+        key = np.column_stack([np.hypot(tips[:, 0], tips[:, 1]), tips[:, 2]])
+        if len(_LIBRARY) > 64:
+            _LIBRARY.clear()
+        _LIBRARY[id(arm)] = hit = (arm, poses, key)
+    _, poses, key = hit
+    t = np.column_stack([np.hypot(targets[:, 0], targets[:, 1]), targets[:, 2]])
+    d = np.sum((t[:, None, :] - key[None, :, :]) ** 2, axis=-1)
+    idx = np.argpartition(d, k - 1, axis=1)[:, :k] if k < len(poses) else np.tile(np.arange(len(poses)), (len(t), 1))
+    return poses[idx]
 
 
 def face_target(arm: ArmModel, q, targets):
