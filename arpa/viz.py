@@ -292,15 +292,16 @@ class ArmView:
         """A standalone HTML page of the scene as it is now (interactive 3D, no server needed)."""
         return self.vis.static_html() if self.live else self.window.html(title)
 
-    def display(self, height: int = 420):
-        """For a notebook output: the live viewer (live view) or the scene as it is now (static view)."""
+    def display(self, height: int = 420, static: bool | None = None):
+        """For a notebook output: the live viewer, or (static view, or static=True) the scene as it is now,
+        embedded so that it survives the server and the kernel."""
         from IPython.display import HTML
 
-        return HTML(f"<div>{self._iframe(f'{height}px', '100%')}</div>")
+        return HTML(f"<div>{self._iframe(f'{height}px', '100%', static)}</div>")
 
-    def _iframe(self, height: str, width: str) -> str:
+    def _iframe(self, height: str, width: str, static: bool | None = None) -> str:
         style = f"width: {width}; height: {height}; border: none"
-        if self.live:
+        if self.live and not static:
             return f'<iframe src="{self.url()}" style="{style}"></iframe>'
         return f'<iframe srcdoc="{html_lib.escape(self.html(), quote=True)}" style="{style}"></iframe>'
 

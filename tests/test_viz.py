@@ -149,6 +149,8 @@ def test_live_server_starts_serves_and_stops(capsys):
         view.set_q(Q)
         assert "MeshCat.Viewer" in view.html()
         assert view.url() in view.display().data
+        snapshot = view.display(static=True).data
+        assert "srcdoc=" in snapshot and view.url() not in snapshot
     finally:
         view.close()
     assert proc.poll() is not None
