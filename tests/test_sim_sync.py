@@ -44,10 +44,17 @@ def run(request):
         with pytest.raises(JointLimitError) as refused:
             mirror.move_to(np.radians([0, 60, 0, 0, 0]))
         refused_still = not serial.is_moving() and not twin.is_moving()
+        messages = {}
+        for name, arm in (("serial", serial), ("twin", twin), ("mirror", mirror)):
+            before = serial.pulses()
+            with pytest.raises(JointLimitError) as exc:
+                arm.move_to(np.radians([0, 0, 0, 0, 120]))
+            messages[name] = str(exc.value)
+            assert np.array_equal(serial.pulses(), before) and not serial.is_moving()
         sim.wait(0.1)
         _, widths = sim.frames()
         yield dict(serial=serial, twin=twin, mirror=mirror, widths=widths, first_frames=first_frames,
-                   refused=refused, refused_still=refused_still, final=serial.positions())
+                   refused=refused, refused_still=refused_still, final=serial.positions(), messages=messages)
         twin.close()
         serial.close()
 
@@ -80,3 +87,4 @@ def test_both_arms_end_where_commanded_and_refuse_alike(run):
     assert np.allclose(run["twin"].positions(), run["final"], atol=1e-12)
     assert "shoulder" in str(run["refused"].value) and run["refused_still"]
     assert len(run["mirror"].commands) == len(COMMANDS)  # the refused command reached neither arm
+    assert len(set(run["messages"].values())) == 1 and "pointer 120.0 deg" in run["messages"]["serial"]
