@@ -33,7 +33,7 @@ with warnings.catch_warnings():  # pyzmq, imported by meshcat, warns about its o
     from meshcat.animation import Animation
 
 from arpa.kinematics import joint_frames, tip_position
-from arpa.model import ArmModel, load_arm
+from arpa.model import ArmModel, check_joint_vector, load_arm
 from arpa.sim import TABLE_CENTER, TABLE_SIZE, TABLE_THICKNESS
 from arpa.urdf import urdf_path
 
@@ -205,8 +205,6 @@ class ArmView:
 
     def set_q(self, q, trail: bool = False) -> None:
         """Pose the arm at joint angles q (5,) rad; with trail=True also extend the tip's trail."""
-        from arpa.model import check_joint_vector
-
         self.q = check_joint_vector(q).astype(float)
         for link, T in link_poses(self.arm, self.q).items():
             self.vis[ROOT]["arm"][link].set_transform(np.asarray(T, dtype=np.float64))
