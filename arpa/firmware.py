@@ -40,7 +40,7 @@ SIMULATOR = BUILD_DIR / "arpa_sim"
 CPU_HZ = 16_000_000
 SERVO_PINS = (2, 3, 4, 5, 6)
 DEFAULT_HOME_US = (1472,) * 5
-DEFAULT_SPEED_US_S = (928,) * 5
+DEFAULT_SPEED_US_S = (1547,) * 5  # config.h: 150 deg/s
 # The firmware's compiled-in hard limits (firmware/arpa_arm/config.h): those of arpa2018.
 DEFAULT_LIMITS_US = ((544, 2400), (1008, 1936), (544, 2400), (544, 2400), (544, 2400))
 ARDUINO_CORE = Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino")

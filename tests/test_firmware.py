@@ -11,7 +11,7 @@ import pytest
 import serial
 
 from arpa import motion
-from arpa.firmware import FIRMWARE_DIR, SERVO_PINS, build, firmware_config, missing_tools, simulated
+from arpa.firmware import DEFAULT_SPEED_US_S, FIRMWARE_DIR, SERVO_PINS, build, firmware_config, missing_tools, simulated
 from arpa.model import load_arm
 
 pytestmark = [
@@ -151,7 +151,7 @@ def test_pulse_log_follows_arpa_motion_exactly(sim, link):
         traffic.append((t0 - 0.001, sim.sim_time() + 0.001))
         return reply
 
-    stepper = motion.ServoStepper(start, [928] * 5)
+    stepper = motion.ServoStepper(start, list(DEFAULT_SPEED_US_S))
     first = int(command("MOVE 2000 1100 1900 1000 1500").split("F=")[1])
     sim.wait(0.3)
     second = int(command("MOVE 800 1700 1600 1400 2300 900").split("F=")[1])
@@ -209,7 +209,7 @@ def test_speed_from_simulated_timestamps_and_coordinated_arrival(sim, link):
         took = t[arrive_base] - t[0]
         assert abs(took - duration_ms / 1000) <= 0.021
     finally:
-        link.cmd("SPEED 928 928 928 928 928")
+        link.cmd("SPEED " + " ".join(str(v) for v in DEFAULT_SPEED_US_S))
 
 
 def test_out_of_limit_commands_are_refused_and_no_pulse_leaves_the_limits(sim, link):

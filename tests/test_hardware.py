@@ -132,7 +132,8 @@ def test_connect_sends_the_models_speeds_and_limits_with_checksums(fake):
     assert isinstance(arm, ArmInterface)
     sent = dev.received
     assert all(line.rsplit("*", 1)[1] == checksum(line.rsplit("*", 1)[0]) for line in sent)
-    assert "SPEED 928 928 928 928 928*" + checksum("SPEED 928 928 928 928 928") in sent
+    speeds = "SPEED " + " ".join(str(round(s.speed_us_s)) for s in ARM.servos)
+    assert f"{speeds}*{checksum(speeds)}" in sent
     assert f"LIMIT 2 1008 1936*{checksum('LIMIT 2 1008 1936')}" in sent
     arm.close()
     arm.close()  # twice is fine
@@ -262,7 +263,7 @@ def test_client_moves_and_queries_the_firmware(sim, arm):
     q = np.array([0.5, -0.3, 0.8, -1.0, 0.2])
     target = command_pulses(ARM, q)
     planned = arm.move_to(q)
-    assert planned == pytest.approx(motion.move_duration_ms(start, target, [928] * 5) / 1000)
+    assert planned == pytest.approx(motion.move_duration_ms(start, target, [round(s.speed_us_s) for s in ARM.servos]) / 1000)
     assert arm.is_moving()
     t0 = sim.sim_time()
     arm.wait_until_still(timeout=10)

@@ -88,7 +88,7 @@ def test_an_arm_without_its_own_recorder_is_sampled_while_waiting():
         # the sampled trajectory follows the motion law the twin logged, within the sampling delay
         t_rel = sampled.t - mirror.commands[0].times[0]
         law = recorded.at(t_rel + mirror.commands[0].times[1])
-        step_rad = math.radians(90) * 0.02  # one frame at full speed
+        step_rad = math.radians(twin.model.servos[0].speed_deg_s) * 0.02  # one frame at full speed
         assert np.abs(sampled.q - law).max() <= step_rad + math.radians(0.5)
 
 

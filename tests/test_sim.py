@@ -89,7 +89,7 @@ def test_simulated_time_is_faster_than_real_time(twin):
     wall = time.perf_counter()
     twin.wait_until_still()
     wall = time.perf_counter() - wall
-    assert planned > 0.9 and twin.now() >= planned
+    assert planned > 0.5 and twin.now() >= planned
     assert wall < planned / 5
     assert not twin.is_moving()
 
@@ -125,8 +125,8 @@ def test_wait_until_still_times_out_in_simulated_time(twin):
     ],
 )
 def test_bad_commands_are_refused_and_nothing_moves(twin, q, error):
-    twin.move_to(np.radians([10, 10, 10, 10, 10]))
-    twin.step(0.1)
+    planned = twin.move_to(np.radians([10, 10, 10, 10, 10]))
+    twin.step(planned / 2)  # mid-move
     before_q, before_n, before_pulses = twin.positions(), len(twin.trajectory), twin.pulses
     with pytest.raises(error):
         twin.move_to(q)

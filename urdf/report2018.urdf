@@ -150,35 +150,35 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="1.5707963267948966"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="2.6179938779914944"/>
   </joint>
   <joint name="shoulder" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
     <origin xyz="0 0.03 0" rpy="-1.5707963267948966 -1.5707963267948966 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.7853981633974483" upper="0.7853981633974483" effort="1.0" velocity="1.5707963267948966"/>
+    <limit lower="-0.7853981633974483" upper="0.7853981633974483" effort="1.0" velocity="2.6179938779914944"/>
   </joint>
   <joint name="elbow" type="revolute">
     <parent link="link2"/>
     <child link="link3"/>
     <origin xyz="0.075 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="1.5707963267948966"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="2.6179938779914944"/>
   </joint>
   <joint name="wrist" type="revolute">
     <parent link="link3"/>
     <child link="link4"/>
     <origin xyz="0.115 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="1.5707963267948966"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="2.6179938779914944"/>
   </joint>
   <joint name="pointer" type="revolute">
     <parent link="link4"/>
     <child link="link5"/>
     <origin xyz="0.073 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="1.5707963267948966"/>
+    <limit lower="-1.5707963267948966" upper="1.5707963267948966" effort="1.0" velocity="2.6179938779914944"/>
   </joint>
   <link name="tip">
     <inertial>

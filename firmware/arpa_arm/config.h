@@ -35,9 +35,10 @@ static const uint16_t HOME_US[N_JOINTS] = {ARPA_HOME_US};
 static const uint16_t HARD_MIN_US[N_JOINTS] = {ARPA_HARD_MIN_US};
 static const uint16_t HARD_MAX_US[N_JOINTS] = {ARPA_HARD_MAX_US};
 
-// Default speed limits (us of pulse width per second): 90 deg/s at 1856/pi us per radian.
+// Default speed limits (us of pulse width per second): 150 deg/s at 1856/pi us per radian, as in
+// data/arms/arpa2018.toml (under half the 2018 servos' no-load speed).
 #ifndef ARPA_SPEED_US_S
-#define ARPA_SPEED_US_S 928, 928, 928, 928, 928
+#define ARPA_SPEED_US_S 1547, 1547, 1547, 1547, 1547
 #endif
 static const uint16_t DEFAULT_SPEED_US_S[N_JOINTS] = {ARPA_SPEED_US_S};
 
