@@ -128,8 +128,7 @@ def peer_solvers(arm, name):
         def lm(t):
             T = np.eye(4)
             T[:3, 3] = t
-            sol = robot.ik_LM(T, mask=mask, tol=1e-10, joint_limits=True)
-            return np.asarray(sol.q, dtype=float) if sol.success else np.full(5, np.nan)
+            return np.asarray(robot.ik_LM(T, mask=mask, tol=1e-10, joint_limits=True).q, dtype=float)
 
         out["roboticstoolbox ik_LM (C++)"] = lm
     except ImportError:
@@ -151,12 +150,14 @@ def machine():
 def row(label, set_name, ok, err, times=None, batch_s=None):
     n = len(ok)
     max_err = f"{np.max(err[ok]) * 1000:.1e}" if ok.any() else "-"
+    med_err = np.median(err) * 1000
+    med_err = f"{med_err:.1e}" if np.isfinite(med_err) else "none"
     if batch_s is not None:
         med = f"{batch_s / n * 1e6:.2f}"
         p95 = f"{n / batch_s:,.0f}/s"
     else:
         med, p95 = f"{np.median(times) * 1e6:.0f}", f"{np.percentile(times, 95) * 1e6:.0f}"
-    print(f"| {label:<34} | {set_name} | {n:>6} | {ok.mean() * 100:6.1f} % | {med:>9} | {p95:>11} | {max_err:>9} |")
+    print(f"| {label:<35} | {set_name}   | {n:>6} | {ok.mean() * 100:6.1f} % | {med:>9} | {p95:>11} | {max_err:>23} | {med_err:>13} |")
 
 
 def main():
@@ -173,9 +174,10 @@ def main():
     sets = {"A": target_set_a(arm, n, args.seed)[0], "B": target_set_b(n, args.seed)}
     q_true = target_set_a(arm, n, args.seed)[1]
     print(f"arm {arm.name}; {machine()}")
-    print("success = error < 0.1 mm and within limits; time per solve in us (batch rows: total/N and rate)\n")
-    print(f"| {'solver':<34} | set | {'N':>6} | success  | median us | p95 us/rate | max err mm |")
-    print(f"|{'-' * 36}|-----|{'-' * 8}|----------|{'-' * 11}|{'-' * 13}|{'-' * 11}|")
+    print("success = error < 0.1 mm and within limits; time per solve in us (batch rows: total/N and targets/s);\n"
+          "median error over all targets (arpa returns no answer when it reports failure: inf)\n")
+    print(f"| {'solver':<35} | set | {'N':>6} | success  | median us | p95 us/rate | max err of successes mm | median err mm |")
+    print(f"|{'-' * 37}|-----|{'-' * 8}|----------|{'-' * 11}|{'-' * 13}|{'-' * 25}|{'-' * 15}|")
     for set_name, targets in sets.items():
         for label, fn in arpa_solvers(arm).items():
             qs, times = run_scalar(fn, targets)
@@ -198,7 +200,7 @@ def main():
         row("arpa numerical batch", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
         for label, fn in peer_solvers(arm, args.arm).items():
             if isinstance(fn, str):
-                print(f"| {label:<34} | {set_name} | {fn} |")
+                print(f"| {label:<35} | {set_name}   | {fn} |")
                 continue
             sub = targets[:n_slow] if label.startswith("ikpy") else targets
             qs, times = run_scalar(fn, sub)
