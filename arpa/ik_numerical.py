@@ -19,7 +19,7 @@ from arpa.model import ArmModel
 PITCH_WEIGHT = 0.1  # metres per radian: 1 rad of pitch error costs like 0.1 m of position error
 TOL = 1e-10  # metres (and radians times PITCH_WEIGHT): converged below this residual
 READY = np.array([0.0, 0.3, 0.6, 0.6, 0.3])  # a start bent forwards: home (straight up) is singular
-LIBRARY_SIZE = 256  # seeded in-limit poses to start from (their tips are computed once per arm)
+LIBRARY_SIZE = 4096  # seeded in-limit poses to start from (their tips are computed once per arm)
 FIRST_STARTS = 4  # starts refined side by side in the first pass
 
 
@@ -172,8 +172,10 @@ def nearest_starts(arm: ArmModel, targets, k):
         _LIBRARY[id(arm)] = hit = (arm, poses, key)
     _, poses, key = hit
     t = np.column_stack([np.hypot(targets[:, 0], targets[:, 1]), targets[:, 2]])
-    d = np.sum((t[:, None, :] - key[None, :, :]) ** 2, axis=-1)
-    idx = np.argpartition(d, k - 1, axis=1)[:, :k] if k < len(poses) else np.tile(np.arange(len(poses)), (len(t), 1))
+    idx = np.empty((len(t), k), dtype=int)
+    for i in range(0, len(t), 256):  # in chunks: the distance table is (chunk, LIBRARY_SIZE)
+        d = np.sum((t[i:i + 256, None, :] - key[None, :, :]) ** 2, axis=-1)
+        idx[i:i + 256] = np.argpartition(d, k - 1, axis=1)[:, :k]
     return poses[idx]
 
 
