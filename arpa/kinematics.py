@@ -56,9 +56,13 @@ def tip_position(arm: ArmModel, q) -> np.ndarray:
     return forward(arm, q)[..., :3, 3]
 
 
-def jacobian(arm: ArmModel, q) -> np.ndarray:
-    """Geometric Jacobian of the tip in the base frame: (..., 6, 5); rows 0-2 linear (m/rad), 3-5 angular."""
-    frames = joint_frames(arm, q)
+def jacobian(arm: ArmModel, q, frames=None) -> np.ndarray:
+    """Geometric Jacobian of the tip in the base frame: (..., 6, 5); rows 0-2 linear (m/rad), 3-5 angular.
+
+    frames: ``joint_frames(arm, q)`` if the caller has them already (saves computing them twice).
+    """
+    if frames is None:
+        frames = joint_frames(arm, q)
     z = frames[..., :5, :3, 2]
     p = frames[..., :5, :3, 3]
     tip = frames[..., -1:, :3, 3]

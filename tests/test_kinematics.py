@@ -90,3 +90,9 @@ def test_bad_joint_vectors_are_refused(q, message):
     arm = load_arm("arpa2018")
     with pytest.raises(ValueError, match=message):
         tip_position(arm, q)
+
+
+def test_jacobian_from_given_frames_is_the_same():
+    arm = load_arm("arpa2018")
+    q = random_configurations(arm, 7, seed=4)
+    np.testing.assert_array_equal(jacobian(arm, q, frames=joint_frames(arm, q)), jacobian(arm, q))
