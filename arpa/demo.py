@@ -204,7 +204,8 @@ def _c_stdout_to_stderr():
 def _cycle_line(i: int, rec: dict) -> str:
     if rec["ok"]:
         return (
-            f"cycle {i + 1}: touched {rec['target_xy']} m, error {rec['error_mm']:.2f} mm, "
+            f"cycle {i + 1}: touched ({rec['tip_xyz'][0]:.3f}, {rec['tip_xyz'][1]:.3f}) m, "
+            f"{rec['error_mm']:.2f} mm from the marker, "
             f"touch {rec['touch_s']:.2f} s, home {rec['cycle_s']:.2f} s, planning {rec['plan_ms']:.1f} ms"
         )
     return f"cycle {i + 1}: refused{' after moving' if rec['moved'] else ', nothing moved'}: {rec['reason']}"
