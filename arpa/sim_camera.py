@@ -16,6 +16,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from arpa.pinhole import camera_matrix, project
+
 
 @dataclass(frozen=True)
 class Light:
@@ -71,12 +73,7 @@ class CameraConfig:
 
 def intrinsics(config: CameraConfig) -> np.ndarray:
     """3x3 pinhole matrix K (pixels) of a config: square pixels, principal point at the image centre."""
-    if config.width <= 0 or config.height <= 0:
-        raise ValueError(f"image size must be positive, got {config.width}x{config.height}")
-    if not 1.0 <= config.fov_deg <= 170.0:
-        raise ValueError(f"fov_deg (horizontal) must be between 1 and 170 degrees, got {config.fov_deg}")
-    f = (config.width / 2) / math.tan(math.radians(config.fov_deg) / 2)
-    return np.array([[f, 0.0, (config.width - 1) / 2], [0.0, f, (config.height - 1) / 2], [0.0, 0.0, 1.0]])
+    return camera_matrix(config.width, config.height, config.fov_deg)
 
 
 def camera_pose(config: CameraConfig) -> np.ndarray:
@@ -166,12 +163,4 @@ class SimCamera:
 
     def project(self, points_base) -> np.ndarray:
         """Pixel coordinates (N, 2) [u, v] of base-frame points (N, 3) metres; NaN for points behind the camera."""
-        pts = np.atleast_2d(np.asarray(points_base, dtype=float))
-        if pts.shape[-1] != 3:
-            raise ValueError(f"points must have shape (N, 3) in metres, got {pts.shape}")
-        T_cb = np.linalg.inv(self.T_base_camera)
-        cam = pts @ T_cb[:3, :3].T + T_cb[:3, 3]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = (cam @ self.K.T)[:, :2] / cam[:, 2:3]
-        uv[cam[:, 2] <= 0] = np.nan
-        return uv
+        return project(self.K, self.T_base_camera, points_base)

@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from arpa.calibration import detect_aruco
+from arpa.aruco import detect_aruco
 from arpa.vision import detect_2018, detect_markers, synthetic_frame
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"

@@ -32,7 +32,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from arpa.calibration import aruco_corners_xy, aruco_marker_image
+from arpa.aruco import aruco_corners_xy, aruco_marker_image
 from arpa.sim import MARKER_RED, TABLE_RGB, CameraConfig, Twin
 
 OUT = Path(__file__).resolve().parents[1] / "data" / "vision"

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import arpa.calibration as calibration
-from arpa.calibration import (CalibrationError, TableCalibration, aruco_marker_image, camera_matrix, detect_aruco,
-                              fit_aruco, fit_homography, fit_three_point, look_at_pose, map_coordinate_2018, project,
-                              rig_sheet)
+from arpa.aruco import aruco_marker_image, detect_aruco, fit_aruco, rig_sheet
+from arpa.calibration import CalibrationError, TableCalibration, fit_homography, fit_three_point, map_coordinate_2018
+from arpa.pinhole import camera_matrix, look_at_pose, project
 from arpa.vision import detect_markers
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -185,7 +185,7 @@ def test_camera_helpers_agree_with_the_twin():
         assert np.allclose(twin.camera.K, camera_matrix(640, 480, 60.0))
         pts = np.array([[0.1, 0.05, 0.0], [0.25, -0.1, 0.03]])
         assert np.allclose(project(twin.camera.K, twin.camera.T_base_camera, pts), twin.camera.project(pts))
-    with pytest.raises(CalibrationError):
+    with pytest.raises(ValueError, match="hfov_deg"):
         camera_matrix(640, 480, 0.5)
 
 

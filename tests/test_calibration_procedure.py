@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import arpa.calibration_procedure as procedure
-from arpa.calibration import CalibrationError, camera_matrix, look_at_pose, project
+from arpa.calibration import CalibrationError
+from arpa.pinhole import camera_matrix, look_at_pose, project
 from arpa.calibration_procedure import run_calibration, twin_placer
 from arpa.camera import TwinCamera
 from arpa.vision import synthetic_frame
