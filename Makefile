@@ -2,7 +2,7 @@
 # `make test` (set up, install system packages when root, then run every test and every notebook).
 VENV ?= .venv
 PY := $(VENV)/bin/python
-NOTEBOOK_CELL_TIMEOUT ?= 300
+NOTEBOOK_CELL_TIMEOUT ?= 120
 
 .PHONY: setup system-packages demo test test-package test-notebooks firmware urdf bench clean
 
