@@ -115,7 +115,7 @@ def run_demo(
 
     real_camera = camera_index is not None  # a webcam: a person places the marker
     with _c_stdout_to_stderr():  # pybullet prints its banner on stdout, which --json - keeps for the records
-        twin = Twin(model)
+        twin = Twin(model, realtime=port is not None)  # mirroring a real arm: follow its clock
     closers = [twin]
     try:
         arm = twin
