@@ -8,6 +8,16 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
+import sys
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors exit with status 1: for the demo, 2 means "a target was refused"."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(1, f"{self.prog}: error: {message}\n")
 
 
 def _demo_parser(sub):
@@ -28,7 +38,7 @@ def _demo_parser(sub):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m arpa", description=__doc__,
+    parser = _Parser(prog="python -m arpa", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     _demo_parser(sub)
@@ -43,23 +53,34 @@ def main(argv: list[str] | None = None) -> int:
     from arpa.controller import ControllerConfig
     from arpa.demo import run_demo
 
+    for x, y in args.target or []:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            parser.error(f"--target needs two finite numbers in metres, got {x} {y}")
+    if args.count < 1:
+        parser.error(f"--count must be at least 1, got {args.count}")
     config = ControllerConfig()
     if args.dwell is not None:
         if args.dwell < 0:
             parser.error("--dwell must be zero or more seconds")
         config.dwell_s = args.dwell
     log = (lambda *a, **k: None) if args.json == "-" else print
-    outputs = run_demo(
-        targets=args.target,
-        seed=args.seed,
-        n_random=args.count,
-        json_path=args.json,
-        out_dir=args.out,
-        arm_name=args.arm,
-        port=args.port,
-        camera_index=args.camera,
-        config=config,
-        interactive=args.interactive,
-        log=log,
-    )
+    from arpa.hardware import ArmError
+
+    try:
+        outputs = run_demo(
+            targets=args.target,
+            seed=args.seed,
+            n_random=args.count,
+            json_path=args.json,
+            out_dir=args.out,
+            arm_name=args.arm,
+            port=args.port,
+            camera_index=args.camera,
+            config=config,
+            interactive=args.interactive,
+            log=log,
+        )
+    except (ArmError, OSError, RuntimeError, ValueError) as exc:  # arm file, port, camera, calibration
+        print(f"arpa demo: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
     return outputs.exit_code
