@@ -106,7 +106,7 @@ def _check_targets(targets, name, single):
         raise ValueError(f"{name} must be one point [x, y, z] in metres, shape (3,), got shape {arr.shape}")
     if not single and (arr.ndim != 2 or arr.shape[1] != 3):
         raise ValueError(f"{name} must be an (N, 3) array of points in metres, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not (all(map(math.isfinite, arr.tolist())) if single else np.all(np.isfinite(arr))):
         raise ValueError(f"{name} contains NaN or infinite values: {arr}")
     return arr
 
@@ -197,6 +197,16 @@ def _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch):
             k = 0 if seed is None else int(np.argmin(np.sum(cf._wrap(qs - seed) ** 2, axis=1)))
             return _result(arm, qs[k], target, pitch, "closed_form", hand=hand_pitch)
         return _best_effort(arm, target, pitch, seed, _hand_reason(arm, pa, q, hand_pitch), may_succeed=False)
+    # Fast path: one pitch in Python floats (straight down when the pitch is free; the rule's first clause).
+    x, y, z = target.tolist()
+    one = cf.choose_one(pa, x, y, z, cf.DOWN if pitch is None else pitch, None if seed is None else seed.tolist())
+    if one is not None and (pitch is not None or one[2] >= cf.COMFORT_HAND_RANGE + cf.TIE):
+        q, hand, _ = one
+        error = math.dist(cf.tip_position1(pa, q), (x, y, z))
+        inside = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, pa.scalar[7], pa.scalar[8]))
+        ok = error <= TOL and inside
+        return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
+                        pitch=cf.DOWN if pitch is None else pitch, hand_pitch=hand, method="closed_form")
     c = cf.choose(pa, target[None], None if pitch is None else np.array([pitch]),
                   None if seed is None else seed[None])
     if c.ok[0]:

@@ -37,7 +37,7 @@ Choosing the free angles (the rule ``arpa.ik.solve`` uses):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,6 +53,7 @@ STEEPER_OFFSETS = np.radians(np.arange(0.0, 6.0, 0.5))  # 0 = the grid pitch its
 REFINE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.5))
 EDGE_OFFSETS = np.radians(np.arange(-6.0, 6.01, 0.25))  # only when the coarse grid finds nothing
 NEAR_MISS = math.radians(15.0)
+TIE = 1e-12  # rad: hand ranges this close count as a tie, decided by the general (numpy) path
 _ANGLE_TOL = 1e-9  # rad: a joint this close to its limit counts as inside (the limits are checked to 1e-12 after)
 
 
@@ -75,6 +76,7 @@ class PlanarArm:
     limits: np.ndarray  # (5, 2)
     centers: np.ndarray  # (5,)
     boundary: dict  # constants of hand_boundaries, from the lengths and limits
+    scalar: tuple = ()  # the same constants as Python floats, for the scalar fast path (_scalar_constants)
 
     @property
     def reach(self) -> float:
@@ -130,7 +132,7 @@ def _planar_arm(arm: ArmModel) -> PlanarArm | None:
         "delta2": np.tile(delta, 2),
         "pointer": s * (limits[4] + off[4]),
     }
-    return PlanarArm(
+    pa = PlanarArm(
         height=float(arm.d[0]),
         radial=float(arm.a[1]),
         lateral=float(-math.sin(arm.alpha[1]) * np.sum(arm.d[1:])),
@@ -142,6 +144,17 @@ def _planar_arm(arm: ArmModel) -> PlanarArm | None:
         centers=limits.mean(axis=1),
         boundary=boundary,
     )
+    return replace(pa, scalar=_scalar_constants(pa))
+
+
+def _scalar_constants(pa: PlanarArm) -> tuple:
+    """The constants the scalar fast path needs, as Python floats (no numpy scalars: they are slower)."""
+    k = pa.boundary
+    fl = lambda a: tuple(float(v) for v in np.ravel(a))  # noqa: E731
+    return (pa.height, pa.radial, pa.lateral, fl(pa.lengths), pa.sign, fl(pa.offsets), pa.tool_offset,
+            fl(pa.limits[:, 0]), fl(pa.limits[:, 1]), fl(pa.centers),
+            fl(k["K"]), fl(k["sin_shoulder"]), fl(k["cos_shoulder"]), fl(k["m2"]), fl(k["bend2"]),
+            fl(k["delta2"]), fl(k["pointer"]))
 
 
 def _wrap(angle, center=0.0):
@@ -511,6 +524,171 @@ def branches(pa: PlanarArm, target, pitch, hand_pitch=None, yaw_default=0.0):
     qs = np.column_stack([q1[s_idx], qp[s_idx, i_idx, e_idx]])
     return (qs, np.ones(len(qs), bool), s_idx == 0, np.array([1.0, -1.0])[e_idx],
             _pitch_of(sigma[s_idx], mid[s_idx, i_idx]))
+
+
+# --- Scalar fast path: the same formulas for one target in Python floats (numpy's call overhead dominates
+# at this size). ``choose_one`` returns exactly what ``choose`` returns for a target it can answer
+# (tests compare them to 1e-12) and None otherwise, so the caller falls back to ``choose``.
+
+
+def _wrap1(angle, center):
+    return angle - TWO_PI * math.floor((angle - center + math.pi) / TWO_PI)
+
+
+def _intervals1(c, R, H, phi4):
+    """Hand-angle intervals of one base branch (scalar hand_intervals before the limit check): [(width, mid)]."""
+    L1, L2, L3, L4 = c[3]
+    K, s_sh, c_sh, m2, bend2, delta2, pointer = c[10:]
+    p5r = R - L4 * math.sin(phi4)
+    p5h = H - L4 * math.cos(phi4)
+    rho2 = p5r * p5r + p5h * p5h
+    rho = max(math.sqrt(rho2), 1e-300)
+    g5 = math.atan2(p5r, p5h)
+    b = []
+    for k in K:
+        v = (rho2 + L3 * L3 - k) / (2 * L3 * rho)
+        if abs(v) <= 1.0:
+            a = math.acos(v)
+            b += (g5 + a, g5 - a)
+    for sn, cs in zip(s_sh, c_sh):
+        vr = p5r - L1 * sn
+        vh = p5h - L1 * cs
+        rv2 = vr * vr + vh * vh
+        rv = max(math.sqrt(rv2), 1e-300)
+        v = (rv2 + L3 * L3 - L2 * L2) / (2 * L3 * rv)
+        if abs(v) <= 1.0:
+            gv, a = math.atan2(vr, vh), math.acos(v)
+            b += (gv + a, gv - a)
+    for i, m in enumerate(m2):
+        v = (rho2 + L1 * L1 - m) / (2 * L1 * rho)
+        if abs(v) <= 1.0:
+            a = math.acos(v)
+            for k, phi1 in ((i, g5 + a), (i + 2, g5 - a)):
+                phi2 = math.atan2(p5r - L1 * math.sin(phi1), p5h - L1 * math.cos(phi1)) - bend2[k]
+                b.append(phi2 + delta2[k])
+    b += (phi4 - pointer[0], phi4 - pointer[1])
+    b = sorted([v - TWO_PI * math.floor((v - phi4 + math.pi) / TWO_PI) for v in b])  # _wrap(b, phi4)
+    b.append(b[0] + TWO_PI)
+    return [(b[i + 1] - b[i], 0.5 * (b[i] + b[i + 1])) for i in range(len(b) - 1)]
+
+
+def _joints1(c, q1, R, H, phi4, phi3, elbows=(1.0, -1.0)):
+    """Scalar planar_joints plus the limit check, for each elbow branch in turn: the first (q1..q5) within
+    the limits (to _ANGLE_TOL), else None. q1 must be within its limit already."""
+    L1, L2, L3, L4 = c[3]
+    s, off, lo, hi, ctr = c[4], c[5], c[7], c[8], c[9]
+    q5 = s * (phi4 - phi3) - off[4]
+    q5 -= TWO_PI * math.floor((q5 - ctr[4] + math.pi) / TWO_PI)
+    if lo[4] - q5 > _ANGLE_TOL or q5 - hi[4] > _ANGLE_TOL:
+        return None
+    wr = R - L4 * math.sin(phi4) - L3 * math.sin(phi3)
+    wh = H - L4 * math.cos(phi4) - L3 * math.cos(phi3)
+    cb = (wr * wr + wh * wh - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    if not abs(cb) <= 1.0 + 1e-12:
+        return None
+    cb = min(max(cb, -1.0), 1.0)
+    bend = math.acos(cb)
+    inner = math.atan2(L2 * math.sqrt(1.0 - cb * cb), L1 + L2 * cb)
+    toward = math.atan2(wr, wh)
+    for elbow in elbows:
+        eps = elbow * bend
+        phi1 = toward - elbow * inner
+        q2 = s * (phi1 - math.pi / 2) - off[1]
+        q2 -= TWO_PI * math.floor((q2 - ctr[1] + math.pi) / TWO_PI)
+        if lo[1] - q2 > _ANGLE_TOL or q2 - hi[1] > _ANGLE_TOL:
+            continue
+        q3 = s * eps - off[2]
+        q3 -= TWO_PI * math.floor((q3 - ctr[2] + math.pi) / TWO_PI)
+        if lo[2] - q3 > _ANGLE_TOL or q3 - hi[2] > _ANGLE_TOL:
+            continue
+        q4 = s * (phi3 - (phi1 + eps)) - off[3]
+        q4 -= TWO_PI * math.floor((q4 - ctr[3] + math.pi) / TWO_PI)
+        if lo[3] - q4 > _ANGLE_TOL or q4 - hi[3] > _ANGLE_TOL:
+            continue
+        return q1, q2, q3, q4, q5
+    return None
+
+
+def _branches1(c, x, y, z, yaw_default):
+    """Scalar yaw_branches + planar_target + _usable_branches: [(q1, R, H, sigma)] of the branches with the yaw
+    within its limit (the others have no feasible interval), or None off the offset cylinder."""
+    height, radial, e = c[0], c[1], c[2]
+    off0, lo, hi, ctr = c[5][0], c[7][0], c[8][0], c[9][0]
+    rho2 = x * x + y * y
+    if not rho2 >= e * e:
+        return None
+    rho = math.sqrt(rho2)
+    on_axis = rho < 1e-12
+    az = yaw_default + off0 if on_axis else math.atan2(y, x)
+    shift = 0.0 if e == 0.0 else math.asin(min(max(e / (1.0 if on_axis else rho), -1.0), 1.0))
+    radius = math.sqrt(max(rho2 - e * e, 0.0))
+    out = []
+    for psi, r, sigma in ((az - shift, radius, 1.0), (az - math.pi + shift, -radius, -1.0)):
+        q1 = _wrap1(psi - off0, ctr)
+        out.append((max(lo - q1, 0.0) + max(q1 - hi, 0.0), q1, r - radial, z - height, sigma))
+    if not (out[0][0] <= _ANGLE_TOL and out[1][0] <= _ANGLE_TOL):
+        out = [min(out, key=lambda b: b[0])]  # the first on a tie, like np.argmin
+    return [b[1:] for b in out if b[0] <= _ANGLE_TOL]  # a branch with the yaw beyond its limit has no solution
+
+
+def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
+    """The closed-form choice for one target (m) at one pointer pitch (rad), seed (5,) floats or None.
+
+    Returns (q tuple (5,), hand_pitch, hand_range) -- the same as ``choose`` -- or None when no hand
+    interval is feasible, the target is off the offset cylinder (``choose`` then says why) or two
+    feasible intervals tie to within TIE (``choose`` then decides).
+    """
+    c = pa.scalar
+    branches = _branches1(c, x, y, z, 0.0 if seed is None else seed[0])
+    if branches is None:
+        return None
+    cands = []  # (-width, branch index, interval index, middle, branch) of the intervals with room
+    for s, (q1, R, H, sigma) in enumerate(branches):
+        phi4 = math.atan2(sigma * math.cos(pitch), math.sin(pitch)) - c[4] * c[6]
+        for i, (w, mid) in enumerate(_intervals1(c, R, H, phi4)):
+            if w > 0:
+                cands.append((-w, s, i, mid, q1, R, H, phi4, sigma))
+    best = None
+    if seed is None:
+        cands.sort()  # widest first; the first in branch/interval order on a tie (like np.argmax)
+        for k, cand in enumerate(cands):
+            q = _joints1(c, cand[4], cand[5], cand[6], cand[7], cand[3])
+            if q is not None:
+                w = -cand[0]
+                # Another feasible interval as wide to rounding: which one ``choose`` takes depends on
+                # the last bit of numpy's arithmetic, so leave the decision to it.
+                for other in cands[k + 1:]:
+                    if -other[0] < w - TIE:
+                        break
+                    if _joints1(c, *other[4:8], other[3]) is not None:
+                        return None
+                return q, math.atan2(math.cos(cand[3]), cand[8] * math.sin(cand[3])), w
+        return None
+    best_d = math.inf
+    for cand in cands:  # in branch / interval order: the first on a tie, like np.argmax
+        for elbow in (1.0, -1.0):
+            q = _joints1(c, *cand[4:8], cand[3], (elbow,))
+            if q is None:
+                continue
+            d = sum(_wrap1(a - b, 0.0) ** 2 for a, b in zip(q[1:], seed[1:])) + _wrap1(q[0] - seed[0], 0.0) ** 2
+            if d < best_d:
+                best_d, best = d, (q, math.atan2(math.cos(cand[3]), cand[8] * math.sin(cand[3])), -cand[0])
+    return best
+
+
+def tip_position1(pa: PlanarArm, q):
+    """Scalar tip_positions: q (5,) floats -> (x, y, z) metres."""
+    c = pa.scalar
+    s, off, lengths = c[4], c[5], c[3]
+    acc, r, h = 0.0, c[1], c[0]
+    for qi, oi, L in zip(q[1:], off[1:], lengths):
+        acc += qi + oi
+        phi = math.pi / 2 + s * acc
+        r += L * math.sin(phi)
+        h += L * math.cos(phi)
+    psi = q[0] + off[0]
+    cs, sn = math.cos(psi), math.sin(psi)
+    return r * cs - c[2] * sn, r * sn + c[2] * cs, h
 
 
 def main():

@@ -40,7 +40,7 @@ def pointer_pitch_from_frames(frames):
 def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
     """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5)."""
     frames = joint_frames(arm, q)
-    J6 = jacobian(arm, q)
+    J6 = jacobian(arm, q, frames=frames)
     tip = frames[:, -1, :3, 3]
     res = np.zeros((q.shape[0], 4))
     res[:, :3] = tip - target

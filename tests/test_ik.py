@@ -70,6 +70,54 @@ def test_scalar_closed_form_solve_matches_and_is_exact(arm):
         assert abs(wrap(r.pitch - p)) < 1e-9
 
 
+def _compare_fast_path(arm, targets, pitch, seeds=None):
+    """choose_one (scalar fast path) against choose (the general numpy path): identical wherever it answers."""
+    pa = ik_closed_form.planar_arm(arm)
+    ref = ik_closed_form.choose(pa, targets, pitch, seeds)
+    answered = np.zeros(len(targets), bool)
+    for k, t in enumerate(targets):
+        one = ik_closed_form.choose_one(pa, *t.tolist(), float(pitch[k]), None if seeds is None else seeds[k].tolist())
+        if one is None:
+            continue
+        answered[k] = True
+        assert ref.ok[k], (t, pitch[k])
+        np.testing.assert_allclose(one[0], ref.q[k], rtol=0, atol=1e-12)
+        assert abs(one[1] - ref.hand_pitch[k]) <= 1e-12 and abs(one[2] - ref.hand_range[k]) <= 1e-12
+    # It leaves only near-ties (and failures) to the general path; report2018's mirror branches tie often.
+    assert answered.sum() >= 0.7 * ref.ok.sum()
+    return answered
+
+
+def test_scalar_fast_path_matches_the_general_path_10000(arm):
+    q_true = random_configs(arm, 10_000, seed=11)
+    targets = tip_position(arm, q_true)
+    _compare_fast_path(arm, targets, ik.pointer_pitch(arm, q_true))  # pitch given
+    _compare_fast_path(arm, targets, np.full(len(targets), ik_closed_form.DOWN))  # the pitch-free first try
+    rng = np.random.default_rng(12)
+    r, a = np.sqrt(rng.uniform(0.05**2, 0.2**2, 2000)), rng.uniform(-np.pi, np.pi, 2000)
+    table = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(0.0, 0.05, 2000)])
+    _compare_fast_path(arm, table, np.full(2000, ik_closed_form.DOWN), seeds=random_configs(arm, 2000, seed=13))
+
+
+def test_scalar_solve_equals_the_general_path(arm):
+    """solve() (fast path when it applies) returns the general path's q, pitch free and given, seeded or not."""
+    pa = ik_closed_form.planar_arm(arm)
+    q_true = random_configs(arm, 200, seed=14)
+    targets = tip_position(arm, q_true)
+    pitch = ik.pointer_pitch(arm, q_true)
+    seeds = random_configs(arm, 200, seed=15)
+    for k, t in enumerate(targets):
+        for p, seed in ((None, None), (pitch[k], None), (None, seeds[k]), (pitch[k], seeds[k])):
+            r = ik.solve(arm, t, pitch=p, q_seed=seed)
+            c = ik_closed_form.choose(pa, t[None], None if p is None else np.array([p]),
+                                      None if seed is None else seed[None])
+            assert r.ok == bool(c.ok[0])
+            if r.ok:
+                np.testing.assert_allclose(r.q, c.q[0], rtol=0, atol=1e-12)
+                assert r.pitch == pytest.approx(c.pitch[0], abs=1e-12)
+                assert r.hand_pitch == pytest.approx(c.hand_pitch[0], abs=1e-12)
+
+
 def test_planar_forward_kinematics_is_the_dh_chain(arm):
     q = random_configs(arm, 1000, seed=5)
     pa = ik_closed_form.planar_arm(arm)
