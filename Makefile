@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 NOTEBOOK_CELL_TIMEOUT ?= 120
 
-.PHONY: setup system-packages demo test test-package test-notebooks firmware urdf bench clean
+.PHONY: setup system-packages demo test test-package test-notebooks firmware urdf bench lab clean
 
 setup: $(VENV)/.installed
 
@@ -40,3 +40,6 @@ bench: setup
 
 clean:
 	rm -rf $(VENV) .pytest_cache
+
+lab: setup
+	$(VENV)/bin/jupyter lab notebooks/
