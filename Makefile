@@ -42,4 +42,4 @@ clean:
 	rm -rf $(VENV) .pytest_cache
 
 lab: setup
-	$(VENV)/bin/jupyter lab notebooks/
+	$(VENV)/bin/jupyter lab notebooks/ $(if $(filter 0,$(shell id -u)),--allow-root)
