@@ -304,13 +304,24 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
     if n == 0:
         return np.zeros((0, 5)), np.zeros(0, bool)
     if pa is not None:
-        c = cf.choose(pa, pts, pitch)
-        q, ok = c.q, c.ok.copy()
+        # Fast path at one pitch per target (straight down first when the pitch is free: the rule's first
+        # clause); the general path for the rest (pitch scan, failures, near-ties).
+        q, _, width, done = cf.choose_fast(pa, pts, np.full(n, cf.DOWN) if pitch is None else pitch)
+        if pitch is None:
+            done &= width >= cf.COMFORT_HAND_RANGE + cf.TIE
+        ok = done.copy()
+        rest = np.flatnonzero(~done)
+        if rest.size:
+            c = cf.choose(pa, pts[rest], None if pitch is None else pitch[rest])
+            q[rest], ok[rest] = c.q, c.ok
+        # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
+        tip = cf.tip_positions
     else:
         q, res, ok = nm.solve_batch(arm, pts, pitch)
         q = q.copy()
+        tip = tip_position
     good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
-    good[good] &= np.linalg.norm(tip_position(arm, q[good]) - pts[good], axis=1) <= TOL
+    good[good] &= np.linalg.norm(tip(pa if pa is not None else arm, q[good]) - pts[good], axis=1) <= TOL
     q[~good] = np.nan
     return q, good
 

@@ -416,6 +416,110 @@ def _choose(pa: PlanarArm, targets, pitch, seeds, chunk=32) -> Choice:
     return out
 
 
+def choose_fast(pa: PlanarArm, targets, pitch):
+    """Vectorized fast path of ``choose`` for targets (N, 3) at one pointer pitch each (N,) radians, no seeds.
+
+    Instead of checking every hand interval, the intervals of each target are visited widest first and
+    only the first within the limits is kept (what ``choose`` picks). Returns q (N, 5), hand_pitch (N,),
+    hand_range (N,) and answered (N,): False where ``choose`` must decide (no feasible interval, off the
+    offset cylinder, or a second interval as wide to within TIE); those rows hold NaN.
+    """
+    n = targets.shape[0]
+    q1, R, H, sigma, inside = planar_target(pa, targets)
+    lo, hi = pa.limits[:, 0], pa.limits[:, 1]
+    usable = (lo[0] - q1 <= _ANGLE_TOL) & (q1 - hi[0] <= _ANGLE_TOL) & inside[:, None]  # (N, 2)
+    # Slots: the usable base branches of each row in branch order (one slot unless some row has two).
+    both = usable[:, 0] & usable[:, 1]
+    n_slots = 2 if both.any() else 1
+    first, second = np.flatnonzero(usable[:, 0]), np.flatnonzero(~usable[:, 0] & usable[:, 1])
+    rows = np.concatenate([first, second, np.flatnonzero(both)])
+    br = np.concatenate([np.zeros(first.size, int), np.ones(rows.size - first.size, int)])
+    slot = np.concatenate([np.zeros(first.size + second.size, int), np.ones(rows.size - first.size - second.size, int)])
+    phi4 = _pointer_phi(pa, sigma, pitch[:, None])  # (N, 2)
+    n_int = 18
+    width = np.zeros((n, n_slots, n_int))
+    mid = np.zeros((n, n_slots, n_int))
+    pair = np.zeros((n, n_slots), int)  # base branch of each slot
+    pair[rows, slot] = br
+    if rows.size:
+        f4, r, h = phi4[rows, br], R[rows, br], H[rows, br]
+        L1, L2, L3, L4 = pa.lengths
+        b = _wrap(hand_boundaries(pa, r - L4 * np.sin(f4), h - L4 * np.cos(f4), f4), f4[:, None])
+        b = np.sort(b, axis=-1)  # NaN last
+        # Absent boundaries (NaN) become the first one + 2 pi: the wrap-around interval, then empty ones.
+        b = np.fmin(b, b[:, :1] + TWO_PI)
+        nxt = np.concatenate([b[:, 1:], b[:, :1] + TWO_PI], axis=1)
+        w = nxt - b
+        m = 0.5 * (b + nxt)
+        # A cheap necessary condition first (the arithmetic of planar_joints): the pointer joint within its limits.
+        q5 = _wrap(pa.sign * (f4[:, None] - m) - pa.offsets[4], pa.centers[4])
+        w[(lo[4] - q5 > _ANGLE_TOL) | (q5 - hi[4] > _ANGLE_TOL)] = 0.0
+        width[rows, slot] = w
+        mid[rows, slot] = m
+    width = width.reshape(n, -1)
+    mid = mid.reshape(n, -1)
+    q = np.full((n, 5), np.nan)
+    hand = np.full(n, np.nan)
+    chosen_w = np.zeros(n)
+    answered = np.zeros(n, bool)
+    pending = np.arange(n)
+    elbow = np.array([1.0, -1.0])
+    for _ in range(width.shape[1]):
+        wp = width[pending]
+        cand = np.argmax(wp, axis=1)  # the widest left, the first in branch/interval order on a tie
+        wk = wp[np.arange(pending.size), cand]
+        alive = wk > 0
+        pending, cand, wk, wp = pending[alive], cand[alive], wk[alive], wp[alive]
+        if pending.size == 0:
+            break
+        sb = pair[pending, cand // n_int]
+        mk = mid[pending, cand]
+        qp, valid = planar_joints(pa, R[pending, sb][:, None], H[pending, sb][:, None], phi4[pending, sb][:, None],
+                                  mk[:, None], elbow)  # (m, 2, 4)
+        good = valid & np.all((lo[1:] - qp <= _ANGLE_TOL) & (qp - hi[1:] <= _ANGLE_TOL), axis=-1)
+        found = good.any(axis=1)
+        width[pending, cand] = 0.0  # visited
+        sel = np.flatnonzero(found)
+        sel = sel[~_feasible_tie(pa, width, mid, pair, R, H, phi4, pending[sel], wk[sel])]
+        g = pending[sel]
+        e = np.argmax(good[sel], axis=1)  # elbow +1 first
+        q[g, 0] = q1[g, sb[sel]]
+        q[g, 1:] = qp[sel, e]
+        hand[g] = _pitch_of(sigma[sb[sel]], mk[sel])
+        chosen_w[g] = wk[sel]
+        answered[g] = True
+        pending = pending[~found]
+    return q, hand, chosen_w, answered
+
+
+def _feasible_tie(pa, width, mid, pair, R, H, phi4, rows, w):
+    """For rows whose chosen interval has width w: is another feasible interval as wide to within TIE?
+
+    Only unvisited intervals at least w - TIE wide are checked (mirror images of the chosen one often are,
+    and are usually beyond a limit). Marks the checked ones visited.
+    """
+    lo, hi = pa.limits[:, 0], pa.limits[:, 1]
+    tie = np.zeros(rows.size, bool)
+    todo = np.arange(rows.size)
+    elbow = np.array([1.0, -1.0])
+    while todo.size:
+        wr = width[rows[todo]]
+        j = np.argmax(wr, axis=1)
+        close = wr[np.arange(todo.size), j] >= w[todo] - TIE
+        todo, j = todo[close], j[close]
+        if todo.size == 0:
+            break
+        r = rows[todo]
+        sb = pair[r, j // 18]
+        qp, valid = planar_joints(pa, R[r, sb][:, None], H[r, sb][:, None], phi4[r, sb][:, None],
+                                  mid[r, j][:, None], elbow)
+        good = (valid & np.all((lo[1:] - qp <= _ANGLE_TOL) & (qp - hi[1:] <= _ANGLE_TOL), axis=-1)).any(axis=1)
+        tie[todo[good]] = True
+        width[r, j] = 0.0
+        todo = todo[~good]
+    return tie
+
+
 def _key(pitches, w):
     """The pitch rule as a score (larger is better): comfortable pitches by steepness, then by hand range."""
     steepness = np.abs(_wrap(pitches - DOWN))

@@ -99,6 +99,27 @@ def test_scalar_fast_path_matches_the_general_path_10000(arm):
     _compare_fast_path(arm, table, np.full(2000, ik_closed_form.DOWN), seeds=random_configs(arm, 2000, seed=13))
 
 
+def test_batch_fast_path_matches_the_general_path_10000(arm):
+    """choose_fast (vectorized, widest interval first) against choose on 10,000 targets, and solve_many."""
+    pa = ik_closed_form.planar_arm(arm)
+    q_true = random_configs(arm, 10_000, seed=16)
+    targets = tip_position(arm, q_true)
+    for pitch in (ik.pointer_pitch(arm, q_true), np.full(len(targets), ik_closed_form.DOWN)):
+        q, hand, width, answered = ik_closed_form.choose_fast(pa, targets, pitch)
+        ref = ik_closed_form.choose(pa, targets, pitch)
+        assert not np.any(answered & ~ref.ok) and answered.sum() >= 0.7 * ref.ok.sum()
+        np.testing.assert_allclose(q[answered], ref.q[answered], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(hand[answered], ref.hand_pitch[answered], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(width[answered], ref.hand_range[answered], rtol=0, atol=1e-12)
+        assert np.isnan(q[~answered]).all()
+    sub = targets[:1500]  # pitch free: the scan of the general path costs ~0.2 ms per target
+    for pitch in (None, ik.pointer_pitch(arm, q_true[:1500])):
+        q, ok = ik.solve_many(arm, sub, pitch=pitch)
+        ref = ik_closed_form.choose(pa, sub, pitch)
+        assert np.array_equal(ok, ref.ok)
+        np.testing.assert_allclose(q[ok], ref.q[ok], rtol=0, atol=1e-12)
+
+
 def test_scalar_solve_equals_the_general_path(arm):
     """solve() (fast path when it applies) returns the general path's q, pitch free and given, seeded or not."""
     pa = ik_closed_form.planar_arm(arm)
