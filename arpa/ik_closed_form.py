@@ -643,37 +643,40 @@ def _intervals1(c, R, H, phi4):
     """Hand-angle intervals of one base branch (scalar hand_intervals before the limit check): [(width, mid)]."""
     L1, L2, L3, L4 = c[3]
     K, s_sh, c_sh, m2, bend2, delta2, pointer = c[10:]
-    p5r = R - L4 * math.sin(phi4)
-    p5h = H - L4 * math.cos(phi4)
+    acos, atan2, sin, cos = math.acos, math.atan2, math.sin, math.cos
+    p5r = R - L4 * sin(phi4)
+    p5h = H - L4 * cos(phi4)
     rho2 = p5r * p5r + p5h * p5h
     rho = max(math.sqrt(rho2), 1e-300)
-    g5 = math.atan2(p5r, p5h)
-    b = []
+    g5 = atan2(p5r, p5h)
+    b = [phi4 - pointer[0], phi4 - pointer[1]]
+    base, den = rho2 + L3 * L3, 2 * L3 * rho
     for k in K:
-        v = (rho2 + L3 * L3 - k) / (2 * L3 * rho)
-        if abs(v) <= 1.0:
-            a = math.acos(v)
+        v = (base - k) / den
+        if -1.0 <= v <= 1.0:
+            a = acos(v)
             b += (g5 + a, g5 - a)
     for sn, cs in zip(s_sh, c_sh):
         vr = p5r - L1 * sn
         vh = p5h - L1 * cs
         rv2 = vr * vr + vh * vh
-        rv = max(math.sqrt(rv2), 1e-300)
-        v = (rv2 + L3 * L3 - L2 * L2) / (2 * L3 * rv)
-        if abs(v) <= 1.0:
-            gv, a = math.atan2(vr, vh), math.acos(v)
+        v = (rv2 + L3 * L3 - L2 * L2) / (2 * L3 * max(math.sqrt(rv2), 1e-300))
+        if -1.0 <= v <= 1.0:
+            gv, a = atan2(vr, vh), acos(v)
             b += (gv + a, gv - a)
-    for i, m in enumerate(m2):
-        v = (rho2 + L1 * L1 - m) / (2 * L1 * rho)
-        if abs(v) <= 1.0:
-            a = math.acos(v)
-            for k, phi1 in ((i, g5 + a), (i + 2, g5 - a)):
-                phi2 = math.atan2(p5r - L1 * math.sin(phi1), p5h - L1 * math.cos(phi1)) - bend2[k]
-                b.append(phi2 + delta2[k])
-    b += (phi4 - pointer[0], phi4 - pointer[1])
-    b = sorted([v - TWO_PI * math.floor((v - phi4 + math.pi) / TWO_PI) for v in b])  # _wrap(b, phi4)
+    base, den = rho2 + L1 * L1, 2 * L1 * rho
+    for i in (0, 1):
+        v = (base - m2[i]) / den
+        if -1.0 <= v <= 1.0:
+            a = acos(v)
+            phi1 = g5 + a
+            b.append(atan2(p5r - L1 * sin(phi1), p5h - L1 * cos(phi1)) - bend2[i] + delta2[i])
+            phi1 = g5 - a
+            b.append(atan2(p5r - L1 * sin(phi1), p5h - L1 * cos(phi1)) - bend2[i + 2] + delta2[i + 2])
+    shift = math.pi - phi4
+    b = sorted([v - TWO_PI * math.floor((v + shift) / TWO_PI) for v in b])  # _wrap(b, phi4)
     b.append(b[0] + TWO_PI)
-    return [(b[i + 1] - b[i], 0.5 * (b[i] + b[i + 1])) for i in range(len(b) - 1)]
+    return [(e - a, 0.5 * (a + e)) for a, e in zip(b, b[1:])]
 
 
 def _joints1(c, q1, R, H, phi4, phi3, elbows=(1.0, -1.0)):
@@ -747,11 +750,15 @@ def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
     if branches is None:
         return None
     cands = []  # (-width, branch index, interval index, middle, branch) of the intervals with room
+    sg, off4, ctr4, lo4, hi4 = c[4], c[5][4], c[9][4], c[7][4], c[8][4]
     for s, (q1, R, H, sigma) in enumerate(branches):
-        phi4 = math.atan2(sigma * math.cos(pitch), math.sin(pitch)) - c[4] * c[6]
+        phi4 = math.atan2(sigma * math.cos(pitch), math.sin(pitch)) - sg * c[6]
         for i, (w, mid) in enumerate(_intervals1(c, R, H, phi4)):
             if w > 0:
-                cands.append((-w, s, i, mid, q1, R, H, phi4, sigma))
+                q5 = sg * (phi4 - mid) - off4  # the pointer joint first: a cheap necessary condition
+                q5 -= TWO_PI * math.floor((q5 - ctr4 + math.pi) / TWO_PI)
+                if lo4 - q5 <= _ANGLE_TOL and q5 - hi4 <= _ANGLE_TOL:
+                    cands.append((-w, s, i, mid, q1, R, H, phi4, sigma))
     best = None
     if seed is None:
         cands.sort()  # widest first; the first in branch/interval order on a tie (like np.argmax)
