@@ -200,15 +200,19 @@ def _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch):
     # Fast path: one pitch in Python floats (straight down when the pitch is free; the rule's first clause).
     x, y, z = target.tolist()
     one = cf.choose_one(pa, x, y, z, cf.DOWN if pitch is None else pitch, None if seed is None else seed.tolist())
-    if one is not None and (pitch is not None or one[2] >= cf.COMFORT_HAND_RANGE + cf.TIE):
+    if one is not None and one[0] is not None and (pitch is not None or one[2] >= cf.COMFORT_HAND_RANGE + cf.TIE):
         q, hand, _ = one
         error = math.dist(cf.tip_position1(pa, q), (x, y, z))
         inside = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, pa.scalar[7], pa.scalar[8]))
         ok = error <= TOL and inside
         return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
                         pitch=cf.DOWN if pitch is None else pitch, hand_pitch=hand, method="closed_form")
-    c = cf.choose(pa, target[None], None if pitch is None else np.array([pitch]),
-                  None if seed is None else seed[None])
+    c = None
+    if pitch is None and one is not None and one[2] < cf.COMFORT_HAND_RANGE - cf.TIE:
+        c = cf.scan_one(pa, target, one, seed)  # straight down is known: only the pitch scan
+    if c is None:
+        c = cf.choose(pa, target[None], None if pitch is None else np.array([pitch]),
+                      None if seed is None else seed[None])
     if c.ok[0]:
         # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
         q = c.q[0]

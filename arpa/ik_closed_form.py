@@ -32,6 +32,12 @@ Choosing the free angles (the rule ``arpa.ik.solve`` uses):
   edge of the workspace). Straight down is preferred because the table controller touches markers on
   the table from above: a vertical pointer meets the marker at the same spot whatever the small height
   error, and keeps the links clear of the table.
+
+Speed: ``choose`` is the general path (every interval of every pitch checked, numpy). At one pitch the
+rule only needs the widest interval within the limits, so the fast paths sort the intervals by width and
+stop at the first feasible one: ``choose_one`` (one target, Python floats: numpy's call overhead
+dominates at that size) and ``choose_fast`` (a batch, numpy). Both return exactly what ``choose``
+returns and leave to it what they cannot decide (failures, the pitch scan, near-ties of two intervals).
 """
 
 from __future__ import annotations
@@ -416,6 +422,25 @@ def _choose(pa: PlanarArm, targets, pitch, seeds, chunk=32) -> Choice:
     return out
 
 
+def scan_one(pa: PlanarArm, target, first, seed=None) -> Choice | None:
+    """``choose`` for one target (3,), pitch free, given ``first`` = choose_one's answer straight down when
+    that is not comfortable (narrower than COMFORT_HAND_RANGE, or nothing feasible): only the pitch scan.
+
+    None when the scan finds nothing (``choose`` then works out the reason) or the target is out of reach.
+    """
+    seeds = None if seed is None else np.asarray(seed, dtype=float)[None]
+    q1, R, H, sigma, inside = planar_target(pa, target[None], 0.0 if seeds is None else seeds[:, 0])
+    q1, R, H, sigma = _usable_branches(pa, q1, R, H, sigma)
+    if not (inside[0] and np.min(np.hypot(R, H)) <= pa.reach * (1 + 1e-12)):
+        return None
+    q, hand, width = first
+    q = np.full((1, 5), np.nan) if q is None else np.array([q])
+    out = Choice(q=q, ok=np.array([width > 0]), pitch=np.array([DOWN]), hand_pitch=np.array([hand]),
+                 hand_range=np.array([width]), worst=np.full(1, np.inf), worst_q=q.copy())
+    _scan_pitch(pa, out, np.arange(1), q1, R, H, sigma, seeds)
+    return out if out.ok[0] else None
+
+
 def choose_fast(pa: PlanarArm, targets, pitch):
     """Vectorized fast path of ``choose`` for targets (N, 3) at one pointer pitch each (N,) radians, no seeds.
 
@@ -738,12 +763,15 @@ def _branches1(c, x, y, z, yaw_default):
     return [b[1:] for b in out if b[0] <= _ANGLE_TOL]  # a branch with the yaw beyond its limit has no solution
 
 
+NO_SOLUTION = (None, math.nan, 0.0)  # choose_one's answer when nothing is within the limits at that pitch
+
+
 def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
     """The closed-form choice for one target (m) at one pointer pitch (rad), seed (5,) floats or None.
 
-    Returns (q tuple (5,), hand_pitch, hand_range) -- the same as ``choose`` -- or None when no hand
-    interval is feasible, the target is off the offset cylinder (``choose`` then says why) or two
-    feasible intervals tie to within TIE (``choose`` then decides).
+    Returns (q tuple (5,), hand_pitch, hand_range) -- the same as ``choose`` --, (None, nan, 0.0) when no
+    hand interval is within the limits at this pitch, or None when ``choose`` must decide: the target is
+    off the offset cylinder, or two feasible intervals tie to within TIE.
     """
     c = pa.scalar
     branches = _branches1(c, x, y, z, 0.0 if seed is None else seed[0])
@@ -759,7 +787,6 @@ def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
                 q5 -= TWO_PI * math.floor((q5 - ctr4 + math.pi) / TWO_PI)
                 if lo4 - q5 <= _ANGLE_TOL and q5 - hi4 <= _ANGLE_TOL:
                     cands.append((-w, s, i, mid, q1, R, H, phi4, sigma))
-    best = None
     if seed is None:
         cands.sort()  # widest first; the first in branch/interval order on a tie (like np.argmax)
         for k, cand in enumerate(cands):
@@ -774,8 +801,8 @@ def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
                     if _joints1(c, *other[4:8], other[3]) is not None:
                         return None
                 return q, math.atan2(math.cos(cand[3]), cand[8] * math.sin(cand[3])), w
-        return None
-    best_d = math.inf
+        return NO_SOLUTION
+    best, best_d = NO_SOLUTION, math.inf
     for cand in cands:  # in branch / interval order: the first on a tie, like np.argmax
         for elbow in (1.0, -1.0):
             q = _joints1(c, *cand[4:8], cand[3], (elbow,))

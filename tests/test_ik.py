@@ -80,11 +80,15 @@ def _compare_fast_path(arm, targets, pitch, seeds=None):
         if one is None:
             continue
         answered[k] = True
+        if one[0] is None:  # nothing within the limits at this pitch
+            assert not ref.ok[k] and one[2] == 0.0, (t, pitch[k])
+            continue
         assert ref.ok[k], (t, pitch[k])
         np.testing.assert_allclose(one[0], ref.q[k], rtol=0, atol=1e-12)
         assert abs(one[1] - ref.hand_pitch[k]) <= 1e-12 and abs(one[2] - ref.hand_range[k]) <= 1e-12
-    # It leaves only near-ties (and failures) to the general path; report2018's mirror branches tie often.
-    assert answered.sum() >= 0.7 * ref.ok.sum()
+    # It leaves only near-ties (and targets off the offset cylinder) to the general path; report2018's
+    # mirror-image base branches tie often.
+    assert answered.sum() >= 0.7 * len(targets)
     return answered
 
 
