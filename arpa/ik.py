@@ -205,8 +205,9 @@ def _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch):
         error = math.dist(cf.tip_position1(pa, q), (x, y, z))
         inside = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, pa.scalar[7], pa.scalar[8]))
         ok = error <= TOL and inside
-        return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
-                        pitch=cf.DOWN if pitch is None else pitch, hand_pitch=hand, method="closed_form")
+        reason = "" if ok else f"numerical failure: error {error:.1e} m"
+        return IKResult(ok=ok, q=np.array(q), error=error, reason=reason, pitch=cf.DOWN if pitch is None else pitch,
+                        hand_pitch=hand, method="closed_form")
     c = None
     if pitch is None and one is not None and one[2] < cf.COMFORT_HAND_RANGE - cf.TIE:
         c = cf.scan_one(pa, target, one, seed)  # straight down is known: only the pitch scan
