@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from arpa.kinematics import joint_frames
+from arpa.kinematics import jacobian, joint_frames
 from arpa.model import ArmModel
 
 PITCH_WEIGHT = 0.1  # metres per radian: 1 rad of pitch error costs like 0.1 m of position error
@@ -37,23 +37,10 @@ def pointer_pitch_from_frames(frames):
     return np.arctan2(t[..., 2], np.sum(t * o, axis=-1))
 
 
-def jacobian_from_frames(frames):
-    """``arpa.kinematics.jacobian`` (M, 6, 5) from joint frames (M, 6, 4, 4), the cross products written out:
-    np.cross costs more than the rest of an iteration on the few rows refined side by side."""
-    z = frames[:, :5, :3, 2]
-    d = frames[:, -1:, :3, 3] - frames[:, :5, :3, 3]
-    J = np.empty((frames.shape[0], 6, 5))
-    J[:, 0] = z[..., 1] * d[..., 2] - z[..., 2] * d[..., 1]
-    J[:, 1] = z[..., 2] * d[..., 0] - z[..., 0] * d[..., 2]
-    J[:, 2] = z[..., 0] * d[..., 1] - z[..., 1] * d[..., 0]
-    J[:, 3:] = np.swapaxes(z, 1, 2)
-    return J
-
-
 def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
     """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5)."""
     frames = joint_frames(arm, q)
-    J6 = jacobian_from_frames(frames)
+    J6 = jacobian(arm, q, frames=frames)
     tip = frames[:, -1, :3, 3]
     res = np.zeros((q.shape[0], 4))
     res[:, :3] = tip - target

@@ -63,11 +63,15 @@ def jacobian(arm: ArmModel, q, frames=None) -> np.ndarray:
     """
     if frames is None:
         frames = joint_frames(arm, q)
-    z = frames[..., :5, :3, 2]
-    p = frames[..., :5, :3, 3]
-    tip = frames[..., -1:, :3, 3]
-    linear = np.cross(z, tip - p)
-    return np.concatenate([np.swapaxes(linear, -1, -2), np.swapaxes(z, -1, -2)], axis=-2)
+    z = frames[..., :5, :3, 2]  # joint axes
+    d = frames[..., -1:, :3, 3] - frames[..., :5, :3, 3]  # joint origin -> tip
+    J = np.empty(frames.shape[:-3] + (6, 5))
+    # z x d written out: np.cross costs more than the rest on the small batches the numerical IK uses
+    J[..., 0, :] = z[..., 1] * d[..., 2] - z[..., 2] * d[..., 1]
+    J[..., 1, :] = z[..., 2] * d[..., 0] - z[..., 0] * d[..., 2]
+    J[..., 2, :] = z[..., 0] * d[..., 1] - z[..., 1] * d[..., 0]
+    J[..., 3:, :] = np.swapaxes(z, -1, -2)
+    return J
 
 
 def main():

@@ -149,13 +149,6 @@ def test_planar_forward_kinematics_is_the_dh_chain(arm):
     np.testing.assert_allclose(ik_closed_form.tip_positions(pa, q), tip_position(arm, q), atol=1e-14)
 
 
-def test_numerical_jacobian_from_frames_is_the_kinematics_jacobian(arm):
-    from arpa.kinematics import jacobian, joint_frames
-
-    q = random_configs(arm, 500, seed=17)
-    np.testing.assert_allclose(ik_numerical.jacobian_from_frames(joint_frames(arm, q)), jacobian(arm, q),
-                               rtol=0, atol=1e-15)
-
 
 def test_numerical_round_trip_10000_batch(arm):
     q_true = random_configs(arm, 10_000, seed=6)
