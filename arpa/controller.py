@@ -117,7 +117,7 @@ class Controller:
                 capture_s += time.perf_counter() - t
             center = self._acquire(frames)
             self._enter(State.PLAN)
-            xy = np.asarray(self.calibration.to_table(np.array([center]))[0], dtype=float)
+            xy = self._to_table(center)
             result.detected_px = (float(center[0]), float(center[1]))
             result.detected_xy = (float(xy[0]), float(xy[1]))
             plan = plan_touch(
@@ -139,8 +139,9 @@ class Controller:
             self._enter(State.TOUCH)
             self._move(plan.q_touch)
             result.touch_s = self.arm.now() - self._t0
-            result.q_touch = [float(v) for v in self.arm.positions()]
-            result.tip_xyz = tuple(float(v) for v in tip_position(self.model, self.arm.positions()))
+            q_touch = self.arm.positions()
+            result.q_touch = [float(v) for v in q_touch]
+            result.tip_xyz = tuple(float(v) for v in tip_position(self.model, q_touch))
             self._enter(State.DWELL)
             self._dwell(self.config.dwell_s)
             self._enter(State.RETURN)
@@ -194,8 +195,7 @@ class Controller:
         if not markers:
             self._log("marker hidden by the arm at the approach pose: going on with the plan")
             return
-        seen = np.asarray(self.calibration.to_table(np.array([markers[0].center]))[0], dtype=float)
-        moved = float(np.linalg.norm(seen - planned_xy))
+        moved = float(np.linalg.norm(self._to_table(markers[0].center) - planned_xy))
         if moved > self.config.marker_moved_tolerance:
             raise Refused(f"the marker moved {moved * 1000:.0f} mm during the move: going home, press ready again")
 
@@ -222,6 +222,10 @@ class Controller:
             self._log("could not bring the arm home: holding")
 
     # -- helpers --------------------------------------------------------------------------------
+    def _to_table(self, pixel) -> np.ndarray:
+        """A marker centre (u, v) pixels -> table point (x, y) metres, base frame."""
+        return np.asarray(self.calibration.to_table(np.array([pixel], dtype=float))[0], dtype=float)
+
     def _move(self, q) -> None:
         self.arm.move_to(q)
         self.arm.wait_until_still(self.config.move_timeout_s)

@@ -20,6 +20,7 @@ import numpy as np
 
 from arpa.controller import Controller, ControllerConfig, CycleResult
 from arpa.model import ArmModel, load_arm
+from arpa.touch_plan import plan_touch
 
 EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 2
 # Calibration reference points on the table (m): origin, x-max, y-max, the fourth corner, as in the lesson.
@@ -39,8 +40,6 @@ class DemoOutputs:
 
 def random_reachable_targets(model: ArmModel, n: int, seed: int, config: ControllerConfig | None = None) -> np.ndarray:
     """n table points (m) that the arm can touch from above, drawn from the band in front of it."""
-    from arpa.touch_plan import plan_touch
-
     config = config or ControllerConfig()
     rng = np.random.default_rng(seed)
     out = []
@@ -58,7 +57,7 @@ def random_reachable_targets(model: ArmModel, n: int, seed: int, config: Control
     return np.array(out)
 
 
-def record_of(result: CycleResult, target_xy, table_z: float = 0.0) -> dict:
+def record_of(result: CycleResult, target_xy) -> dict:
     """The JSON record of one cycle (metres, seconds of the arm's clock, millimetres for the error)."""
     error_mm = None
     if result.tip_xyz is not None and target_xy is not None:
