@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from arpa.arm_interface import ArmInterface
+from arpa.ik import solve
 from arpa.kinematics import tip_position
 from arpa.ready import ReadySignal
 from arpa.touch_plan import plan_touch, return_home_waypoints
@@ -205,8 +206,6 @@ class Controller:
 
     def _safe_home(self) -> None:
         """After a failure: hold, lift straight up if near the table, then the torque-aware way home."""
-        from arpa.ik import solve
-
         try:
             self.arm.stop()
             self._enter(State.RETURN)

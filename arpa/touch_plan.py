@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from arpa.ik import solve, solve_many
 from arpa.kinematics import joint_frames
 from arpa.model import ArmModel
 
@@ -61,8 +62,6 @@ def plan_touch(
     Refuses (ok=False, with the reason) when either pose is out of reach or a move would bring a joint within
     joint_clearance of the table or the tip below the touch height.
     """
-    from arpa.ik import solve, solve_many
-
     xy = np.asarray(table_xy, dtype=float)
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise ValueError(f"table_xy must be two finite numbers (metres), got {table_xy!r}")
