@@ -1,0 +1,390 @@
+"""Relaxed postures: the closed-form answer to the pitch-free pointer task (the default of ``arpa.ik.solve``).
+
+With the pointer's pitch free, a yaw + four parallel pitch joints has two angles to spare for a tip position.
+The relaxed rule spends them the way a finger curls: the elbow, wrist and pointer joints bend by the same angle
+beta (link to link), and the shoulder points the curl at the target. In the arm plane (see
+``arpa.ik_closed_form``) write a link direction as the complex number e^{i phi} (phi from the vertical); the
+chain from the shoulder is then e^{i phi1} z(beta) with
+
+    z(beta) = L1 + L2 e^{i beta} + L3 e^{2 i beta} + L4 e^{3 i beta},
+    d^2 = |z(beta)|^2 = C0 + 2 (a1 cos beta + a2 cos 2 beta + a3 cos 3 beta),
+
+so the distance d from the shoulder axis to the target fixes beta through a cubic in cos(beta), and
+phi1 = angle(target) - angle(z(beta)). Three families, tried in this order:
+
+0. **relaxed**: elbow = wrist = pointer bend (the cubic above);
+1. **shoulder pinned**: when the curl would take the shoulder past its limit, the shoulder stays ``MARGIN``
+   inside it and the wrist and pointer bend equally (a quadratic in cos beta), the elbow free;
+2. **shoulder and elbow pinned**: both ``MARGIN`` inside a limit, wrist and pointer by the law of cosines.
+
+A candidate counts only when every joint after the base is at least ``MARGIN`` inside its limits (the base
+angle is set by the target's direction). Within the first family that has one, the answer is the candidate
+whose free joints stay farthest from their limits, or with a seed the one nearest the seed (joint space).
+Each candidate is one closed-form evaluation, so the whole rule costs a few microseconds per target. When
+no family has a candidate (about 2 targets in 10,000 over the joint space of arpa2018, 1 in 150 on the
+table), ``arpa.ik`` falls back to the exact search of ``arpa.ik_closed_form`` (steepest comfortable pitch),
+which also says why a target cannot be reached.
+
+``relaxed_one`` (one target, Python floats) and ``relaxed_many`` (numpy) return the same answers.
+Units: metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from arpa import ik_closed_form as cf
+
+MARGIN = math.radians(1.0)  # rad: every joint after the base stays this far inside its limits
+FAMILIES = ("relaxed", "shoulder pinned", "shoulder and elbow pinned")
+TIE = 1e-9  # rad (or rad^2 with a seed): scores this close count as equal; the first candidate wins
+_TOL = 1e-12  # rad: a pinned joint sits exactly MARGIN inside; count it as inside despite rounding
+_CACHE: dict[int, tuple] = {}
+
+
+def _constants(pa: cf.PlanarArm) -> tuple:
+    """Coefficients of the families for this arm, as Python floats (cached per PlanarArm object)."""
+    hit = _CACHE.get(id(pa))
+    if hit is not None and hit[0] is pa:
+        return hit[1]
+    L1, L2, L3, L4 = (float(v) for v in pa.lengths)
+    s = pa.sign
+    off = tuple(float(v) for v in pa.offsets)
+    lo = tuple(float(v) for v in pa.limits[:, 0])
+    hi = tuple(float(v) for v in pa.limits[:, 1])
+    a1, a2, a3 = L1 * L2 + L2 * L3 + L3 * L4, L1 * L3 + L2 * L4, L1 * L4
+    cubic = (8 * a3, 4 * a2, 2 * (a1 - 3 * a3), L1 * L1 + L2 * L2 + L3 * L3 + L4 * L4 - 2 * a2)
+    quad = (4 * L2 * L4, 2 * (L2 * L3 + L3 * L4), L2 * L2 + L3 * L3 + L4 * L4 - 2 * L2 * L4)
+    pins = (lo[1] + MARGIN, hi[1] - MARGIN)
+    shoulder = tuple(math.pi / 2 + s * (q2 + off[1]) for q2 in pins)  # in-plane angle phi1 of each pin
+    corners = []
+    for q2, phi1 in zip(pins, shoulder):
+        for q3 in (lo[2] + MARGIN, hi[2] - MARGIN):
+            phi2 = phi1 + s * (q3 + off[2])
+            corners.append((q2, q3, phi2, L1 * math.sin(phi1) + L2 * math.sin(phi2),
+                            L1 * math.cos(phi1) + L2 * math.cos(phi2)))
+    usable = all(v > 0 for v in (L1, L2, L3, L4))  # the cubic and quadratic need every link
+    ctr = tuple(0.5 * (a + b) for a, b in zip(lo, hi))
+    lo_m = tuple(v + MARGIN - _TOL for v in lo)
+    hi_m = tuple(v - MARGIN + _TOL for v in hi)
+    const = (L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, tuple(corners), usable, ctr, lo_m, hi_m)
+    if len(_CACHE) > 64:
+        _CACHE.clear()
+    _CACHE[id(pa)] = (pa, const)
+    return const
+
+
+# --- One target, Python floats ---------------------------------------------------------------------------
+
+
+def _cubic_roots1(a, b, c, d):
+    """Real roots of a x^3 + b x^2 + c x + d (a != 0) in [-1, 1], polished by one Newton step."""
+    b, c, d = b / a, c / a, d / a
+    p = c - b * b / 3.0
+    q = 2.0 * b * b * b / 27.0 - b * c / 3.0 + d
+    disc = 0.25 * q * q + p * p * p / 27.0
+    if disc >= 0.0:
+        sq = math.sqrt(disc)
+        roots = (math.cbrt(-0.5 * q + sq) + math.cbrt(-0.5 * q - sq) - b / 3.0,)
+    else:  # three real roots (p < 0 here)
+        r = 2.0 * math.sqrt(-p / 3.0)
+        th = math.acos(min(max(3.0 * q / (p * r), -1.0), 1.0)) / 3.0
+        roots = tuple(r * math.cos(th - 2.0 * math.pi * k / 3.0) - b / 3.0 for k in range(3))
+    out = []
+    for x in roots:
+        f, df = ((x + b) * x + c) * x + d, (3.0 * x + 2.0 * b) * x + c
+        if df != 0.0:
+            x -= f / df
+        if -1.0 - 1e-12 <= x <= 1.0 + 1e-12:
+            out.append(min(max(x, -1.0), 1.0))
+    return out
+
+
+def _quadratic_roots1(a, b, c):
+    """Real roots of a x^2 + b x + c (a != 0) in [-1, 1]."""
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        return []
+    sq = math.sqrt(disc)
+    return [min(max(x, -1.0), 1.0) for x in ((-b + sq) / (2 * a), (-b - sq) / (2 * a)) if -1.0 - 1e-12 <= x <= 1.0 + 1e-12]
+
+
+def _bend1(value, j, s, off, ctr):
+    """Joint j (0-based) from a physical angle (rad): q = s * value - offset, wrapped around the limit centre."""
+    q = s * value - off[j]
+    return q - cf.TWO_PI * math.floor((q - ctr[j] + math.pi) / cf.TWO_PI)
+
+
+def _candidates1(k, const, R, H):
+    """Family k's candidates for one in-plane target (R, H) from the shoulder that keep joints 2..5 at least
+    MARGIN inside their limits: [(margin, q2, q3, q4, q5)], margin being the free joints' least room (rad)."""
+    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable, ctr, lo_m, hi_m = const
+    out = []
+    if k == 0:
+        if not usable:
+            return out
+        toward = math.atan2(R, H)
+        for c in _cubic_roots1(cubic[0], cubic[1], cubic[2], cubic[3] - (R * R + H * H)):
+            beta, lean = math.acos(c), None
+            for sign in (1.0, -1.0):
+                b = sign * beta
+                q3 = _bend1(b, 2, s, off, ctr)
+                if not lo_m[2] <= q3 <= hi_m[2]:
+                    continue
+                q4 = _bend1(b, 3, s, off, ctr)
+                q5 = _bend1(b, 4, s, off, ctr)
+                if not (lo_m[3] <= q4 <= hi_m[3] and lo_m[4] <= q5 <= hi_m[4]):
+                    continue
+                if lean is None:
+                    s1 = math.sqrt(1.0 - c * c)
+                    s2, c2 = 2 * s1 * c, 2 * c * c - 1
+                    lean = math.atan2(L2 * s1 + L3 * s2 + L4 * (s1 * c2 + c * s2),
+                                      L1 + L2 * c + L3 * c2 + L4 * (c * c2 - s1 * s2))
+                q2 = _bend1(toward - sign * lean - math.pi / 2, 1, s, off, ctr)
+                if lo_m[1] <= q2 <= hi_m[1]:
+                    out.append((min(q2 - lo[1], hi[1] - q2, q3 - lo[2], hi[2] - q3, q4 - lo[3], hi[3] - q4,
+                                    q5 - lo[4], hi[4] - q5), q2, q3, q4, q5))
+    elif k == 1:
+        if not usable:
+            return out
+        for q2, phi1 in zip(pins, shoulder):
+            vr, vh = R - L1 * math.sin(phi1), H - L1 * math.cos(phi1)
+            toward = math.atan2(vr, vh)
+            for c in _quadratic_roots1(quad[0], quad[1], quad[2] - (vr * vr + vh * vh)):
+                beta, lean = math.acos(c), None
+                for sign in (1.0, -1.0):
+                    b = sign * beta
+                    q4 = _bend1(b, 3, s, off, ctr)
+                    q5 = _bend1(b, 4, s, off, ctr)
+                    if not (lo_m[3] <= q4 <= hi_m[3] and lo_m[4] <= q5 <= hi_m[4]):
+                        continue
+                    if lean is None:
+                        s1 = math.sqrt(1.0 - c * c)
+                        lean = math.atan2(L3 * s1 + L4 * 2 * s1 * c, L2 + L3 * c + L4 * (2 * c * c - 1))
+                    q3 = _bend1(toward - sign * lean - phi1, 2, s, off, ctr)
+                    if lo_m[2] <= q3 <= hi_m[2]:
+                        out.append((min(q3 - lo[2], hi[2] - q3, q4 - lo[3], hi[3] - q4, q5 - lo[4], hi[4] - q5),
+                                    q2, q3, q4, q5))
+    elif L3 * L4 > 0:
+        for q2, q3, phi2, er, eh in corners:
+            vr, vh = R - er, H - eh
+            c = (vr * vr + vh * vh - L3 * L3 - L4 * L4) / (2 * L3 * L4)
+            if not abs(c) <= 1.0:
+                continue
+            bend = math.acos(c)
+            toward = math.atan2(vr, vh)
+            for sign in (1.0, -1.0):
+                eps = sign * bend
+                q5 = _bend1(eps, 4, s, off, ctr)
+                if not lo_m[4] <= q5 <= hi_m[4]:
+                    continue
+                q4 = _bend1(toward - math.atan2(L4 * math.sin(eps), L3 + L4 * math.cos(eps)) - phi2, 3, s, off, ctr)
+                if lo_m[3] <= q4 <= hi_m[3]:
+                    out.append((min(q4 - lo[3], hi[3] - q4, q5 - lo[4], hi[4] - q5), q2, q3, q4, q5))
+    return out
+
+
+def relaxed_one(pa: cf.PlanarArm, x, y, z, seed=None):
+    """The relaxed rule for one target (m, base frame), seed (5,) floats or None.
+
+    Returns (q tuple (5,), sigma, family) -- sigma +1 with the base facing the target, -1 turned away --,
+    or None when no family has a candidate within the limits (then ``arpa.ik`` searches exactly).
+    """
+    branches = cf._branches1(pa.scalar, x, y, z, 0.0 if seed is None else seed[0])
+    if not branches:
+        return None
+    const = _constants(pa)
+    wrap = cf._wrap1
+    for family in range(3):
+        scored = []
+        for q1, R, H, sigma in branches:
+            for margin, *planar in _candidates1(family, const, R, H):
+                q = (q1, *planar)
+                score = margin if seed is None else -sum(wrap(a - b, 0.0) ** 2 for a, b in zip(q, seed))
+                scored.append((score, q, sigma))
+        if scored:
+            top = max(sc for sc, _, _ in scored)
+            q, sigma = next((q, sigma) for sc, q, sigma in scored if sc >= top - TIE)  # see _relaxed_many
+            return q, sigma, family
+    return None
+
+
+# --- Many targets, numpy ------------------------------------------------------------------------------------
+
+
+def _wrap_joint(q, k, lo, hi):
+    return q - cf.TWO_PI * np.floor((q - 0.5 * (lo[k] + hi[k]) + math.pi) / cf.TWO_PI)
+
+
+def _cubic_roots(coef, d):
+    """_cubic_roots1 for constant a, b, c and d (...): roots (..., 3), NaN where absent or outside [-1, 1]."""
+    a = coef[0]
+    b, c = coef[1] / a, coef[2] / a
+    d = d / a
+    p = c - b * b / 3.0
+    q = 2.0 * b * b * b / 27.0 - b * c / 3.0 + d
+    disc = 0.25 * q * q + p * p * p / 27.0
+    one = disc >= 0.0
+    sq = np.sqrt(np.where(one, disc, 0.0))
+    x = np.full(d.shape + (3,), np.nan)
+    x[..., 0] = np.cbrt(-0.5 * q + sq) + np.cbrt(-0.5 * q - sq) - b / 3.0
+    if p < 0.0:  # p is a constant of the arm: three real roots are possible
+        r = 2.0 * math.sqrt(-p / 3.0)
+        th = np.arccos(np.clip(3.0 * q / (p * r), -1.0, 1.0)) / 3.0
+        for k in range(3):
+            trig = r * np.cos(th - 2.0 * math.pi * k / 3.0) - b / 3.0
+            x[..., k] = np.where(one, x[..., k], trig)
+    f, df = ((x + b) * x + c) * x + d[..., None], (3.0 * x + 2.0 * b) * x + c
+    x = x - np.divide(f, df, out=np.zeros_like(f), where=df != 0.0)
+    return np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan)
+
+
+def _quadratic_roots(a, b, c):
+    disc = b * b - 4.0 * a * c
+    sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    x = np.stack([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], axis=-1)
+    return np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan)
+
+
+def _candidates(k, pa, R, H):
+    """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (u, K) in _candidates1's order
+    (NaN where absent) and which of the four the rule chose (free, a tuple of 4 bools)."""
+    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable = _constants(pa)[:14]
+    sign = np.array([1.0, -1.0])
+    if k < 2 and not usable:
+        return None, None
+    if k == 0:
+        c = _cubic_roots(cubic[:3], cubic[3] - (R * R + H * H))[..., :, None]  # (u, 3, 1)
+        s1 = np.sqrt(1.0 - c * c)
+        s2, c2 = 2 * s1 * c, 2 * c * c - 1
+        s3, c3 = s1 * c2 + c * s2, c * c2 - s1 * s2
+        lean = sign * np.arctan2(L2 * s1 + L3 * s2 + L4 * s3, L1 + L2 * c + L3 * c2 + L4 * c3)
+        b = sign * np.arccos(c)  # (u, 3, 2)
+        phi1 = np.arctan2(R, H)[..., None, None] - lean
+        shape = R.shape + (6,)
+        q2 = _wrap_joint(s * (phi1 - math.pi / 2) - off[1], 1, lo, hi).reshape(shape)
+        q3, q4, q5 = (_wrap_joint(s * b - off[j], j, lo, hi).reshape(shape) for j in (2, 3, 4))
+        return (q2, q3, q4, q5), (True, True, True, True)
+    parts = []
+    if k == 1:
+        for q2, phi1 in zip(pins, shoulder):
+            vr, vh = R - L1 * math.sin(phi1), H - L1 * math.cos(phi1)
+            c = _quadratic_roots(quad[0], quad[1], quad[2] - (vr * vr + vh * vh))[..., :, None]  # (u, 2, 1)
+            s1 = np.sqrt(1.0 - c * c)
+            lean = sign * np.arctan2(L3 * s1 + L4 * 2 * s1 * c, L2 + L3 * c + L4 * (2 * c * c - 1))
+            b = sign * np.arccos(c)
+            phi2 = np.arctan2(vr, vh)[..., None, None] - lean
+            shape = R.shape + (4,)
+            parts.append((np.full(shape, q2), _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape),
+                          _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape),
+                          _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)))
+        free = (False, True, True, True)
+    else:
+        for q2, q3, phi2, er, eh in corners:
+            vr, vh = R - er, H - eh
+            if L3 * L4 > 0:
+                c = (vr * vr + vh * vh - L3 * L3 - L4 * L4) / (2 * L3 * L4)
+                c = np.where(np.abs(c) <= 1.0, c, np.nan)[..., None]
+            else:
+                c = np.full(R.shape + (1,), np.nan)
+            eps = sign * np.arccos(c)  # (u, 2)
+            phi3 = np.arctan2(vr, vh)[..., None] - np.arctan2(L4 * np.sin(eps), L3 + L4 * np.cos(eps))
+            parts.append((np.full(eps.shape, q2), np.full(eps.shape, q3),
+                          _wrap_joint(s * (phi3 - phi2) - off[3], 3, lo, hi), _wrap_joint(s * eps - off[4], 4, lo, hi)))
+        free = (False, False, True, True)
+    return tuple(np.concatenate([p[j] for p in parts], axis=-1) for j in range(4)), free
+
+
+CHUNK = 2048  # targets per vectorized pass (arrays that fit in the CPU cache run faster)
+
+
+def relaxed_many(pa: cf.PlanarArm, targets, seeds=None):
+    """The relaxed rule for targets (N, 3) m, seeds (N, 5) or None.
+
+    Returns q (N, 5) radians (NaN rows where no family has a candidate), sigma (N,) (+1 base facing the
+    target, -1 turned away; 0 where none) and family (N,) (index into FAMILIES, -1 where none).
+    """
+    targets = np.asarray(targets, dtype=float)
+    n = targets.shape[0]
+    out = (np.full((n, 5), np.nan), np.zeros(n), np.full(n, -1))
+    for i in range(0, n, CHUNK):
+        part = _relaxed_many(pa, targets[i:i + CHUNK], None if seeds is None else seeds[i:i + CHUNK])
+        for whole, piece in zip(out, part):
+            whole[i:i + CHUNK] = piece
+    return out
+
+
+def _relaxed_many(pa, targets, seeds):
+    n = targets.shape[0]
+    q1, R, H, _, inside = cf.planar_target(pa, targets, 0.0 if seeds is None else seeds[:, 0])
+    lo, hi = _constants(pa)[6:8]
+    usable = (lo[0] - q1 <= cf._ANGLE_TOL) & (q1 - hi[0] <= cf._ANGLE_TOL) & inside[:, None]  # (N, 2)
+    q = np.full((n, 5), np.nan)
+    sigma = np.zeros(n)
+    family = np.full(n, -1)
+    # Work on the usable (target, base branch) pairs only: most targets have one.
+    tu, bu = np.nonzero(usable)
+    for k in range(3):
+        if tu.size == 0:
+            break
+        joints, free = _candidates(k, pa, R[tu, bu], H[tu, bu])  # 4 x (u, K)
+        if joints is None:
+            continue
+        inl = None
+        for j, qj in enumerate(joints, start=1):
+            ok = (qj >= lo[j] + MARGIN - _TOL) & (qj <= hi[j] - MARGIN + _TOL)
+            inl = ok if inl is None else inl & ok
+        if seeds is None:
+            score = None
+            for j, qj in enumerate(joints, start=1):
+                if free[j - 1]:
+                    m = np.minimum(qj - lo[j], hi[j] - qj)
+                    score = m if score is None else np.minimum(score, m)
+        else:
+            sd = seeds[tu]
+            score = -cf._wrap(q1[tu, bu] - sd[:, 0])[:, None] ** 2
+            for j, qj in enumerate(joints, start=1):
+                score = score - cf._wrap(qj - sd[:, j, None]) ** 2
+        kk = joints[0].shape[-1]
+        dense = np.full((n, 2, kk), -np.inf)
+        dense[tu, bu] = np.where(inl, score, -np.inf)
+        dense = dense.reshape(n, -1)
+        top = np.max(dense, axis=1)
+        found = np.isfinite(top)
+        # The first candidate within TIE of the best: mirror-image postures (base facing / away with the
+        # joints negated) score the same up to rounding, and the first (facing) must win in both paths.
+        rows = np.flatnonzero(found)
+        best = np.argmax(dense[rows] >= (top[rows] - TIE)[:, None], axis=1)
+        br, kj = best // kk, best % kk
+        pos = np.full((n, 2), -1)
+        pos[tu, bu] = np.arange(tu.size)
+        u = pos[rows, br]
+        q[rows, 0] = q1[rows, br]
+        for j, qj in enumerate(joints, start=1):
+            q[rows, j] = qj[u, kj]
+        sigma[rows] = np.where(br == 0, 1.0, -1.0)
+        family[rows] = k
+        keep = ~found[tu]
+        tu, bu = tu[keep], bu[keep]
+    return q, sigma, family
+
+
+def main():
+    """Solve a few targets of the default arm with the relaxed rule and print the family used."""
+    from arpa.kinematics import tip_position
+    from arpa.model import load_arm
+
+    arm = load_arm()
+    pa = cf.planar_arm(arm)
+    pts = np.array([[0.12, 0.0, 0.0], [0.10, 0.10, 0.15], [0.0, 0.15, 0.25], [0.06, 0.0, 0.0]])
+    q, _, family = relaxed_many(pa, pts)
+    for p, qi, f in zip(pts, q, family):
+        name = FAMILIES[f] if f >= 0 else "none (the exact search decides)"
+        err = np.linalg.norm(tip_position(arm, qi) - p) if f >= 0 else float("nan")
+        print(f"{p}: {name}; q = {np.degrees(qi).round(1)} deg, error {err:.1e} m")
+
+
+if __name__ == "__main__":
+    main()
