@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from arpa.arm_interface import ArmInterface
-from arpa.ik import solve
+from arpa.ik import STEEPEST, solve
 from arpa.kinematics import tip_position
 from arpa.ready import ReadySignal
 from arpa.touch_plan import plan_touch, return_home_waypoints
@@ -212,7 +212,7 @@ class Controller:
             q = self.arm.positions()
             tip = tip_position(self.model, q)
             if tip[2] < self.config.approach_height:
-                lifted = solve(self.model, tip + [0.0, 0.0, self.config.approach_height], q_seed=q)
+                lifted = solve(self.model, tip + [0.0, 0.0, self.config.approach_height], pitch=STEEPEST, q_seed=q)
                 if lifted.ok:
                     self._move(lifted.q)
             self._go_home()

@@ -8,20 +8,30 @@ outwards, +pi/2 = straight up, -pi/2 = straight down, +-pi = level and pointing 
 horizontal (lesson 04 shows why the 2018 MATLAB solver could never do better than 90 deg).
 
 Position + pitch fix four numbers and the arm has five joints, so one angle stays free: the pitch of the
-hand link (wrist joint -> pointer joint), ``hand_pitch``. Default choices (see ``arpa.ik_closed_form``):
+hand link (wrist joint -> pointer joint), ``hand_pitch``. With the pitch free as well, two angles are free.
+The rules that choose them:
 
-* ``pitch=None``: straight down (-pi/2) when that leaves the joints at least ~1 deg inside their limits,
-  else the steepest such pitch (0.5 deg resolution), else the feasible pitch with the most room. The
-  table controller touches markers from above: a vertical pointer hits the same spot whatever the small
-  height error, and keeps the links high above the table. The rule does not depend on the seed, so the
-  same marker always gets the same approach.
-* ``hand_pitch=None``: the middle of the widest range of hand pitches that keeps every joint within its
-  limits (farthest from the limits); with ``q_seed``, the middle of the range whose posture is closest
-  to the seed.
+* ``pitch=None`` (the default): the **relaxed** posture (``arpa.ik_relaxed``): elbow, wrist and pointer bend
+  by the same angle, the shoulder aims the curl, every joint at least 1 deg inside its limits (if the
+  shoulder cannot, it is pinned 1 deg inside its limit and the rest relax; then the elbow too). It is one
+  closed-form evaluation, a few microseconds, and a posture a person would call natural. Where no such
+  posture exists (rare: the edge of the workspace), the steepest rule below decides.
+* ``pitch=STEEPEST`` ("steepest"): straight down (-pi/2) when that leaves the joints at least ~1 deg inside
+  their limits, else the steepest such pitch (0.5 deg resolution), else the feasible pitch with the most
+  room (``arpa.ik_closed_form``). The table controller uses it: a vertical pointer hits the same spot
+  whatever the small height error, and keeps the links high above the table. It searches over pitches, so
+  it costs 0.05-1 ms.
+* ``hand_pitch=None`` at a given pitch: the middle of the widest range of hand pitches that keeps every
+  joint within its limits (farthest from the limits); with ``q_seed``, the middle of the range whose
+  posture is closest to the seed.
+
+A seed only chooses among the candidates of one family or pitch (the nearest); it never changes the family
+or the pitch a rule settles on.
 
 ``solve`` returns an ``IKResult``; ``solve_many`` is the vectorized batch form. Both use the closed form
-(``arpa.ik_closed_form``) when the arm has a base yaw followed by four parallel pitch joints, and the
-damped least-squares solver (``arpa.ik_numerical``) otherwise or on request.
+when the arm has a base yaw followed by four parallel pitch joints, and the damped least-squares solver
+(``arpa.ik_numerical``) otherwise or on request (which reads ``STEEPEST`` as: straight down if it converges
+there, else any pitch).
 """
 
 from __future__ import annotations
@@ -33,10 +43,12 @@ import numpy as np
 
 from arpa import ik_closed_form as cf
 from arpa import ik_numerical as nm
+from arpa import ik_relaxed as rx
 from arpa.kinematics import joint_frames, tip_position
 from arpa.model import ArmModel, check_joint_vector
 
 METHODS = ("auto", "closed_form", "numerical")
+STEEPEST = "steepest"  # pitch rule: straight down when comfortable, else the steepest comfortable pitch
 TOL = 1e-6  # metres: a solution counts as reaching the target when its tip is this close (closed form: ~1e-15)
 
 
@@ -97,6 +109,15 @@ def _check_angle(value, name):
     return v
 
 
+def _check_pitch(value):
+    """None (the relaxed rule), STEEPEST, or one finite angle in radians."""
+    if isinstance(value, str):
+        if value != STEEPEST:
+            raise ValueError(f"unknown pitch rule {value!r}: give an angle in radians, None or {STEEPEST!r}")
+        return value
+    return _check_angle(value, "pitch")
+
+
 def _check_targets(targets, name, single):
     try:
         arr = np.asarray(targets, dtype=float)
@@ -155,27 +176,47 @@ def closed_form_candidates(arm: ArmModel, target_xyz, pitch, hand_pitch=None, q_
 
 
 def solve(arm: ArmModel, target_xyz, pitch=None, q_seed=None, method="auto", *, hand_pitch=None) -> IKResult:
-    """Joint angles putting the pointer tip at target_xyz (m, base frame), optionally at a pointer pitch (rad).
+    """Joint angles putting the pointer tip at target_xyz (m, base frame).
 
-    q_seed (5,) radians, e.g. the arm's current pose: picks among the solutions the one closest to it
-    (the numerical solver also starts from it). method: "auto" (closed form when the arm has four
-    parallel pitch joints, else numerical), "closed_form" or "numerical". hand_pitch (closed form only,
-    needs pitch): fix the free angle instead of letting the rule choose it.
+    pitch: None (any pitch: the relaxed rule, see the module docstring), ``STEEPEST`` ("steepest": straight
+    down when comfortable, else the steepest comfortable pitch; the rule for touching the table from above),
+    or the pointer pitch in radians. q_seed (5,) radians, e.g. the arm's current pose: picks among the
+    solutions the one closest to it (the numerical solver also starts from it). method: "auto" (closed form
+    when the arm has four parallel pitch joints, else numerical), "closed_form" or "numerical". hand_pitch
+    (closed form only, needs a pitch angle): fix the free angle instead of letting the rule choose it.
     Raises ValueError for NaN/inf, wrong shapes or unknown options; never returns an out-of-limit q.
     """
     _check_arm(arm)
     pa = _check_method(arm, method)
     target = _check_targets(target_xyz, "target_xyz", single=True)
-    pitch = _check_angle(pitch, "pitch")
+    pitch = _check_pitch(pitch)
     hand_pitch = _check_angle(hand_pitch, "hand_pitch")
     seed = None if q_seed is None else check_joint_vector(q_seed, "q_seed")
     if seed is not None and seed.shape != (5,):
         raise ValueError(f"q_seed must be one configuration of 5 angles (radians), got shape {seed.shape}")
-    if hand_pitch is not None and (pa is None or pitch is None):
-        raise ValueError("hand_pitch needs the closed form and a pitch (the free angle is only defined then)")
+    if hand_pitch is not None and (pa is None or not isinstance(pitch, float)):
+        raise ValueError("hand_pitch needs the closed form and a pitch angle (the free angle is only defined then)")
     if pa is not None:
-        return _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch)
+        if pitch is None:
+            x, y, z = target.tolist()
+            hit = rx.relaxed_one(pa, x, y, z, None if seed is None else seed.tolist())
+            if hit is not None:
+                return _relaxed_result(pa, hit, (x, y, z))
+        # No relaxed posture: the exact search of the steepest rule (which also knows why a target fails).
+        return _solve_closed_form(arm, pa, target, None if isinstance(pitch, str) or pitch is None else pitch,
+                                  seed, hand_pitch)
     return _solve_numerical(arm, target, pitch, seed)
+
+
+def _relaxed_result(pa, hit, target):
+    """IKResult of a relaxed posture (rx.relaxed_one's answer), checked like every closed-form answer."""
+    q, sigma, _ = hit
+    error = math.dist(cf.tip_position1(pa, q), target)
+    lo, hi = pa.scalar[7], pa.scalar[8]
+    ok = error <= TOL and all(a - 1e-12 <= v <= b + 1e-12 for v, a, b in zip(q, lo, hi))
+    pitch, hand = rx.pitches1(pa, q, sigma)
+    return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
+                    pitch=pitch, hand_pitch=hand, method="closed_form")
 
 
 def _result(arm, q, target, pitch_wanted, method, reason="", hand=math.nan):
@@ -273,6 +314,10 @@ def _best_effort(arm, target, pitch, seed, reason, may_succeed=True):
 
 
 def _solve_numerical(arm, target, pitch, seed):
+    """Numerical IK; the steepest rule becomes: straight down if the solver gets there, else any pitch."""
+    if pitch == STEEPEST:
+        down = _solve_numerical(arm, target, cf.DOWN, seed)
+        return down if down.ok else _solve_numerical(arm, target, None, seed)
     q, res, ok = nm.solve_batch(arm, target[None], None if pitch is None else np.array([pitch]),
                                 None if seed is None else seed[None])
     q = q[0]
@@ -288,7 +333,8 @@ def _solve_numerical(arm, target, pitch, seed):
 
 
 def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
-    """Vectorized IK for targets (N, 3) metres; pitch None (the default rule), one value or (N,) radians.
+    """Vectorized IK for targets (N, 3) metres; pitch None (the relaxed rule), ``STEEPEST``, one value or (N,)
+    radians.
 
     Returns q (N, 5) radians (NaN rows where not ok) and ok (N,). Same rules as ``solve`` without a seed;
     no best-effort search for unreachable targets.
@@ -297,36 +343,63 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
     pa = _check_method(arm, method)
     pts = _check_targets(targets, "targets", single=False)
     n = pts.shape[0]
-    if pitch is not None:
+    if pitch is not None and not isinstance(pitch, str):
         try:
             p = np.broadcast_to(np.asarray(pitch, dtype=float), (n,)).copy()
         except ValueError as exc:
-            raise ValueError(f"pitch must be None, one angle or (N,) = ({n},) angles, got shape "
+            raise ValueError(f"pitch must be None, {STEEPEST!r}, one angle or (N,) = ({n},) angles, got shape "
                              f"{np.shape(pitch)}") from exc
         if not np.all(np.isfinite(p)):
             raise ValueError("pitch contains NaN or infinite values")
         pitch = p
+    else:
+        pitch = _check_pitch(pitch)
     if n == 0:
         return np.zeros((0, 5)), np.zeros(0, bool)
-    if pa is not None:
-        # Fast path at one pitch per target (straight down first when the pitch is free: the rule's first
-        # clause); the general path for the rest (pitch scan, failures, near-ties).
-        q, _, width, done = cf.choose_fast(pa, pts, np.full(n, cf.DOWN) if pitch is None else pitch)
-        if pitch is None:
-            done &= width >= cf.COMFORT_HAND_RANGE + cf.TIE
-        ok = done.copy()
-        rest = np.flatnonzero(~done)
-        if rest.size:
-            c = cf.choose(pa, pts[rest], None if pitch is None else pitch[rest])
-            q[rest], ok[rest] = c.q, c.ok
-        # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
-        tip = cf.tip_positions
+    if pa is None:
+        return _numerical_many(arm, pts, pitch)
+    if pitch is None:
+        q, _, family = rx.relaxed_many(pa, pts)
+        ok = family >= 0
+        rest = np.flatnonzero(~ok)
+        if rest.size:  # no relaxed posture: the exact search of the steepest rule
+            q[rest], ok[rest] = _closed_form_many(pa, pts[rest], None)
     else:
-        q, res, ok = nm.solve_batch(arm, pts, pitch)
-        q = q.copy()
-        tip = tip_position
+        q, ok = _closed_form_many(pa, pts, None if isinstance(pitch, str) else pitch)
+    # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
     good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
-    good[good] &= np.linalg.norm(tip(pa if pa is not None else arm, q[good]) - pts[good], axis=1) <= TOL
+    good[good] &= np.linalg.norm(cf.tip_positions(pa, q[good]) - pts[good], axis=1) <= TOL
+    q[~good] = np.nan
+    return q, good
+
+
+def _closed_form_many(pa, pts, pitch):
+    """The closed form at given pitches (N,), or with pitch None the steepest rule: q (N, 5), ok (N,)."""
+    n = len(pts)
+    # Fast path at one pitch per target (straight down first for the steepest rule: its first clause); the
+    # general path for the rest (pitch scan, failures, near-ties).
+    q, _, width, done = cf.choose_fast(pa, pts, np.full(n, cf.DOWN) if pitch is None else pitch)
+    if pitch is None:
+        done &= width >= cf.COMFORT_HAND_RANGE + cf.TIE
+    ok = done.copy()
+    rest = np.flatnonzero(~done)
+    if rest.size:
+        c = cf.choose(pa, pts[rest], None if pitch is None else pitch[rest])
+        q[rest], ok[rest] = c.q, c.ok
+    return q, ok
+
+
+def _numerical_many(arm, pts, pitch):
+    if isinstance(pitch, str):  # the steepest rule: straight down where the solver gets there, else any pitch
+        q, ok = _numerical_many(arm, pts, np.full(len(pts), cf.DOWN))
+        rest = np.flatnonzero(~ok)
+        if rest.size:
+            q[rest], ok[rest] = _numerical_many(arm, pts[rest], None)
+        return q, ok
+    q, _, ok = nm.solve_batch(arm, pts, pitch)
+    q = q.copy()
+    good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
+    good[good] &= np.linalg.norm(tip_position(arm, q[good]) - pts[good], axis=1) <= TOL
     q[~good] = np.nan
     return q, good
 

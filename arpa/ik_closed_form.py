@@ -743,24 +743,29 @@ def _joints1(c, q1, R, H, phi4, phi3, elbows=(1.0, -1.0)):
 
 def _branches1(c, x, y, z, yaw_default):
     """Scalar yaw_branches + planar_target + _usable_branches: [(q1, R, H, sigma)] of the branches with the yaw
-    within its limit (the others have no feasible interval), or None off the offset cylinder."""
+    within its limit (the others have no solution), or None off the offset cylinder."""
     height, radial, e = c[0], c[1], c[2]
     off0, lo, hi, ctr = c[5][0], c[7][0], c[8][0], c[9][0]
     rho2 = x * x + y * y
     if not rho2 >= e * e:
         return None
-    rho = math.sqrt(rho2)
-    on_axis = rho < 1e-12
-    az = yaw_default + off0 if on_axis else math.atan2(y, x)
-    shift = 0.0 if e == 0.0 else math.asin(min(max(e / (1.0 if on_axis else rho), -1.0), 1.0))
+    if rho2 < 1e-24:  # on the base axis: rho < 1e-12
+        az = yaw_default + off0
+        shift = 0.0 if e == 0.0 else math.asin(min(max(e, -1.0), 1.0))
+    else:
+        az = math.atan2(y, x)
+        shift = 0.0 if e == 0.0 else math.asin(min(max(e / math.sqrt(rho2), -1.0), 1.0))
     radius = math.sqrt(max(rho2 - e * e, 0.0))
+    H = z - height
     out = []
     for psi, r, sigma in ((az - shift, radius, 1.0), (az - math.pi + shift, -radius, -1.0)):
-        q1 = _wrap1(psi - off0, ctr)
-        out.append((max(lo - q1, 0.0) + max(q1 - hi, 0.0), q1, r - radial, z - height, sigma))
-    if not (out[0][0] <= _ANGLE_TOL and out[1][0] <= _ANGLE_TOL):
-        out = [min(out, key=lambda b: b[0])]  # the first on a tie, like np.argmin
-    return [b[1:] for b in out if b[0] <= _ANGLE_TOL]  # a branch with the yaw beyond its limit has no solution
+        q1 = psi - off0
+        q1 -= TWO_PI * math.floor((q1 - ctr + math.pi) / TWO_PI)
+        # A branch with the yaw beyond its limit has no solution. (_usable_branches keeps the one closer to its
+        # limit when neither is usable, for the reason message; it has no feasible interval either.)
+        if lo - q1 <= _ANGLE_TOL and q1 - hi <= _ANGLE_TOL:
+            out.append((q1, r - radial, H, sigma))
+    return out
 
 
 NO_SOLUTION = (None, math.nan, 0.0)  # choose_one's answer when nothing is within the limits at that pitch

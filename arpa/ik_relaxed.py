@@ -211,6 +211,15 @@ def relaxed_one(pa: cf.PlanarArm, x, y, z, seed=None):
     return None
 
 
+def pitches1(pa: cf.PlanarArm, q, sigma):
+    """Pointer pitch and hand pitch (rad, see arpa.ik) of configuration q (5,) on base branch sigma (+1 / -1)."""
+    c = pa.scalar
+    s, off = c[4], c[5]
+    phi3 = math.pi / 2 + s * (q[1] + q[2] + q[3] + off[1] + off[2] + off[3])
+    phi4 = phi3 + s * (q[4] + off[4]) + s * c[6]
+    return math.atan2(math.cos(phi4), sigma * math.sin(phi4)), math.atan2(math.cos(phi3), sigma * math.sin(phi3))
+
+
 # --- Many targets, numpy ------------------------------------------------------------------------------------
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arpa.ik import solve, solve_many
+from arpa.ik import STEEPEST, solve, solve_many
 from arpa.kinematics import joint_frames
 from arpa.model import ArmModel
 
@@ -66,11 +66,11 @@ def plan_touch(
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise ValueError(f"table_xy must be two finite numbers (metres), got {table_xy!r}")
     target = np.array([xy[0], xy[1], touch_height])
-    touch = solve(model, target, pitch=None, q_seed=q_now)
+    touch = solve(model, target, pitch=STEEPEST, q_seed=q_now)
     if not touch.ok:
         return TouchPlan(False, f"target ({xy[0]:.3f}, {xy[1]:.3f}) m: {touch.reason}", target)
     above = target + [0.0, 0.0, approach_height]
-    approach = solve(model, above, pitch=None, q_seed=touch.q)
+    approach = solve(model, above, pitch=STEEPEST, q_seed=touch.q)
     if not approach.ok:
         return TouchPlan(False, f"no approach pose {approach_height * 1000:.0f} mm above the target: {approach.reason}", target)
     # Descend at the approach's pitch when the touch point allows it (the pointer then goes straight down);

@@ -49,11 +49,20 @@ def test_closed_form_round_trip_report2018_with_shoulder_offset():
     assert np.max(np.linalg.norm(tip_position(arm, q) - targets, axis=1)) < 1e-9
 
 
-def test_closed_form_round_trip_pitch_free(arm):
-    """Position only (pitch chosen by the rule): a seeded subset, the pitch scan costs ~1 ms per target."""
+def test_closed_form_round_trip_pitch_free_10000(arm):
+    """Position only, the default (relaxed) rule with the exact search behind it: every target, exactly."""
+    q_true = random_configs(arm, 10_000, seed=3)
+    targets = tip_position(arm, q_true)
+    q, ok = ik.solve_many(arm, targets, method="closed_form")
+    assert ok.all() and arm.within_limits(q).all()
+    assert np.max(np.linalg.norm(tip_position(arm, q) - targets, axis=1)) < 1e-9
+
+
+def test_closed_form_round_trip_steepest(arm):
+    """Position only, the steepest rule: a seeded subset (its pitch scan costs ~1 ms per target)."""
     q_true = random_configs(arm, 1500, seed=3)
     targets = tip_position(arm, q_true)
-    q, ok = ik.solve_many(arm, targets)
+    q, ok = ik.solve_many(arm, targets, pitch=ik.STEEPEST)
     assert ok.all() and arm.within_limits(q).all()
     assert np.max(np.linalg.norm(tip_position(arm, q) - targets, axis=1)) < 1e-9
 
@@ -116,25 +125,26 @@ def test_batch_fast_path_matches_the_general_path_10000(arm):
         np.testing.assert_allclose(hand[answered], ref.hand_pitch[answered], rtol=0, atol=1e-12)
         np.testing.assert_allclose(width[answered], ref.hand_range[answered], rtol=0, atol=1e-12)
         assert np.isnan(q[~answered]).all()
-    sub = targets[:1500]  # pitch free: the scan of the general path costs ~0.2 ms per target
-    for pitch in (None, ik.pointer_pitch(arm, q_true[:1500])):
+    sub = targets[:1500]  # the steepest rule: the scan of the general path costs ~0.2 ms per target
+    for pitch in (ik.STEEPEST, ik.pointer_pitch(arm, q_true[:1500])):
         q, ok = ik.solve_many(arm, sub, pitch=pitch)
-        ref = ik_closed_form.choose(pa, sub, pitch)
+        ref = ik_closed_form.choose(pa, sub, None if pitch is ik.STEEPEST else pitch)
         assert np.array_equal(ok, ref.ok)
         np.testing.assert_allclose(q[ok], ref.q[ok], rtol=0, atol=1e-12)
 
 
 def test_scalar_solve_equals_the_general_path(arm):
-    """solve() (fast path when it applies) returns the general path's q, pitch free and given, seeded or not."""
+    """solve() (fast path when it applies) returns the general path's q, steepest rule and pitch given, seeded
+    or not."""
     pa = ik_closed_form.planar_arm(arm)
     q_true = random_configs(arm, 200, seed=14)
     targets = tip_position(arm, q_true)
     pitch = ik.pointer_pitch(arm, q_true)
     seeds = random_configs(arm, 200, seed=15)
     for k, t in enumerate(targets):
-        for p, seed in ((None, None), (pitch[k], None), (None, seeds[k]), (pitch[k], seeds[k])):
+        for p, seed in ((ik.STEEPEST, None), (pitch[k], None), (ik.STEEPEST, seeds[k]), (pitch[k], seeds[k])):
             r = ik.solve(arm, t, pitch=p, q_seed=seed)
-            c = ik_closed_form.choose(pa, t[None], None if p is None else np.array([p]),
+            c = ik_closed_form.choose(pa, t[None], None if p is ik.STEEPEST else np.array([p]),
                                       None if seed is None else seed[None])
             assert r.ok == bool(c.ok[0])
             if r.ok:
@@ -206,18 +216,18 @@ def test_reachability_verdicts_agree_on_the_table(arm):
     assert disagree.size <= 2, grid[disagree]
 
 
-def test_default_pitch_is_straight_down_in_the_middle_of_the_table_band():
+def test_steepest_rule_points_straight_down_in_the_middle_of_the_table_band():
     arm = load_arm("arpa2018")
     for target in ([0.12, 0.0, 0.0], [0.10, 0.10, 0.0], [0.0, 0.15, 0.0], [0.12, -0.05, 0.01]):
-        r = ik.solve(arm, target)
+        r = ik.solve(arm, target, pitch=ik.STEEPEST)
         assert r.ok and r.pitch == pytest.approx(-math.pi / 2, abs=1e-9)
         assert ik.lowest_link_height(arm, r.q) == pytest.approx(target[2], abs=1e-12)  # the tip is lowest
 
 
-def test_default_pitch_tilts_back_near_the_base_and_forward_far_out():
+def test_steepest_rule_tilts_back_near_the_base_and_forward_far_out():
     arm = load_arm("arpa2018")
-    near = ik.solve(arm, [0.065, 0.0, 0.0])
-    far = ik.solve(arm, [0.19, 0.0, 0.0])
+    near = ik.solve(arm, [0.065, 0.0, 0.0], pitch=ik.STEEPEST)
+    far = ik.solve(arm, [0.19, 0.0, 0.0], pitch=ik.STEEPEST)
     assert near.ok and far.ok
     assert near.pitch < -math.pi / 2 - 0.1  # leaning back towards the base
     assert far.pitch > -math.pi / 2 + 0.1  # tipped forwards
