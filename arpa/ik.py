@@ -210,10 +210,12 @@ def solve(arm: ArmModel, target_xyz, pitch=None, q_seed=None, method="auto", *, 
 
 def _relaxed_result(pa, hit, target):
     """IKResult of a relaxed posture (rx.relaxed_one's answer), checked like every closed-form answer."""
-    q, sigma, _ = hit
+    q, sigma = hit[:2]
     error = math.dist(cf.tip_position1(pa, q), target)
     lo, hi = pa.scalar[7], pa.scalar[8]
-    ok = error <= TOL and all(a - 1e-12 <= v <= b + 1e-12 for v, a, b in zip(q, lo, hi))
+    ok = error <= TOL and (lo[0] - 1e-12 <= q[0] <= hi[0] + 1e-12 and lo[1] - 1e-12 <= q[1] <= hi[1] + 1e-12
+                           and lo[2] - 1e-12 <= q[2] <= hi[2] + 1e-12 and lo[3] - 1e-12 <= q[3] <= hi[3] + 1e-12
+                           and lo[4] - 1e-12 <= q[4] <= hi[4] + 1e-12)
     pitch, hand = rx.pitches1(pa, q, sigma)
     return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
                     pitch=pitch, hand_pitch=hand, method="closed_form")
@@ -359,7 +361,7 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
     if pa is None:
         return _numerical_many(arm, pts, pitch)
     if pitch is None:
-        q, _, family = rx.relaxed_many(pa, pts)
+        q, _, family, _ = rx.relaxed_many(pa, pts)
         ok = family >= 0
         rest = np.flatnonzero(~ok)
         if rest.size:  # no relaxed posture: the exact search of the steepest rule
@@ -368,7 +370,8 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
         q, ok = _closed_form_many(pa, pts, None if isinstance(pitch, str) else pitch)
     # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
     good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
-    good[good] &= np.linalg.norm(cf.tip_positions(pa, q[good]) - pts[good], axis=1) <= TOL
+    d = cf.tip_positions(pa, q[good]) - pts[good]
+    good[good] &= d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2 <= TOL * TOL
     q[~good] = np.nan
     return q, good
 

@@ -313,9 +313,13 @@ def tip_positions(pa: PlanarArm, q):
     """Forward kinematics of the planar model: q (..., 5) -> tip (..., 3), metres (same as kinematics.tip_position)."""
     q = np.asarray(q, dtype=float)
     s, off = pa.sign, pa.offsets
-    phi = math.pi / 2 + s * np.cumsum(q[..., 1:] + off[1:], axis=-1)
-    r = pa.radial + np.sum(pa.lengths * np.sin(phi), axis=-1)
-    h = pa.height + np.sum(pa.lengths * np.cos(phi), axis=-1)
+    r = np.full(q.shape[:-1], pa.radial)
+    h = np.full(q.shape[:-1], pa.height)
+    phi = math.pi / 2
+    for j in range(1, 5):  # column by column: reductions over a short last axis are slow in numpy
+        phi = phi + s * (q[..., j] + off[j])
+        r = r + pa.lengths[j - 1] * np.sin(phi)
+        h = h + pa.lengths[j - 1] * np.cos(phi)
     psi = q[..., 0] + off[0]
     c, sn = np.cos(psi), np.sin(psi)
     e = pa.lateral
@@ -822,15 +826,16 @@ def choose_one(pa: PlanarArm, x, y, z, pitch, seed=None):
 def tip_position1(pa: PlanarArm, q):
     """Scalar tip_positions: q (5,) floats -> (x, y, z) metres."""
     c = pa.scalar
-    s, off, lengths = c[4], c[5], c[3]
-    acc, r, h = 0.0, c[1], c[0]
-    for qi, oi, L in zip(q[1:], off[1:], lengths):
-        acc += qi + oi
-        phi = math.pi / 2 + s * acc
-        r += L * math.sin(phi)
-        h += L * math.cos(phi)
+    s, off, (L1, L2, L3, L4) = c[4], c[5], c[3]
+    sin, cos = math.sin, math.cos
+    a1 = math.pi / 2 + s * (q[1] + off[1])
+    a2 = a1 + s * (q[2] + off[2])
+    a3 = a2 + s * (q[3] + off[3])
+    a4 = a3 + s * (q[4] + off[4])
+    r = c[1] + L1 * sin(a1) + L2 * sin(a2) + L3 * sin(a3) + L4 * sin(a4)
+    h = c[0] + L1 * cos(a1) + L2 * cos(a2) + L3 * cos(a3) + L4 * cos(a4)
     psi = q[0] + off[0]
-    cs, sn = math.cos(psi), math.sin(psi)
+    cs, sn = cos(psi), sin(psi)
     return r * cs - c[2] * sn, r * sn + c[2] * cs, h
 
 

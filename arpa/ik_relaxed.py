@@ -13,16 +13,17 @@ so the distance d from the shoulder axis to the target fixes beta through a cubi
 phi1 = angle(target) - angle(z(beta)). Three families, tried in this order:
 
 0. **relaxed**: elbow = wrist = pointer bend (the cubic above);
-1. **shoulder pinned**: when the curl would take the shoulder past its limit, the shoulder stays ``MARGIN``
+1. **shoulder pinned**: when the curl would take the shoulder past its limit, the shoulder stays a margin
    inside it and the wrist and pointer bend equally (a quadratic in cos beta), the elbow free;
-2. **shoulder and elbow pinned**: both ``MARGIN`` inside a limit, wrist and pointer by the law of cosines.
+2. **shoulder and elbow pinned**: both a margin inside a limit, wrist and pointer by the law of cosines.
 
-A candidate counts only when every joint after the base is at least ``MARGIN`` inside its limits (the base
-angle is set by the target's direction). Within the first family that has one, the answer is the candidate
-whose free joints stay farthest from their limits, or with a seed the one nearest the seed (joint space).
+A candidate counts only when every joint after the base is at least the margin inside its limits (the base
+angle is set by the target's direction): 1 deg, or where no family manages that, 0.25 deg (``MARGINS``).
+Within the first family that has one, the answer is the candidate whose free joints stay farthest from
+their limits, or with a seed the one nearest the seed (joint space).
 Each candidate is one closed-form evaluation, so the whole rule costs a few microseconds per target. When
-no family has a candidate (about 2 targets in 10,000 over the joint space of arpa2018, 1 in 150 on the
-table), ``arpa.ik`` falls back to the exact search of ``arpa.ik_closed_form`` (steepest comfortable pitch),
+no family has a candidate (none of 10,000 targets over the joint space of arpa2018 or on its table;
+unreachable targets, of course), ``arpa.ik`` falls back to the exact search of ``arpa.ik_closed_form`` (steepest comfortable pitch),
 which also says why a target cannot be reached.
 
 ``relaxed_one`` (one target, Python floats) and ``relaxed_many`` (numpy) return the same answers.
@@ -37,16 +38,16 @@ import numpy as np
 
 from arpa import ik_closed_form as cf
 
-MARGIN = math.radians(1.0)  # rad: every joint after the base stays this far inside its limits
+MARGINS = (math.radians(1.0), math.radians(0.25))  # rad: room to every limit but the base's, preferred first
 FAMILIES = ("relaxed", "shoulder pinned", "shoulder and elbow pinned")
 TIE = 1e-9  # rad (or rad^2 with a seed): scores this close count as equal; the first candidate wins
-_TOL = 1e-12  # rad: a pinned joint sits exactly MARGIN inside; count it as inside despite rounding
+_TOL = 1e-12  # rad: a pinned joint sits exactly at the margin; count it as inside despite rounding
 _CACHE: dict[int, tuple] = {}
 
 
-def _constants(pa: cf.PlanarArm) -> tuple:
-    """Coefficients of the families for this arm, as Python floats (cached per PlanarArm object)."""
-    hit = _CACHE.get(id(pa))
+def _constants(pa: cf.PlanarArm, margin: float) -> tuple:
+    """Coefficients of the families for this arm and margin (rad), as Python floats (cached per PlanarArm)."""
+    hit = _CACHE.get((id(pa), margin))
     if hit is not None and hit[0] is pa:
         return hit[1]
     L1, L2, L3, L4 = (float(v) for v in pa.lengths)
@@ -57,22 +58,22 @@ def _constants(pa: cf.PlanarArm) -> tuple:
     a1, a2, a3 = L1 * L2 + L2 * L3 + L3 * L4, L1 * L3 + L2 * L4, L1 * L4
     cubic = (8 * a3, 4 * a2, 2 * (a1 - 3 * a3), L1 * L1 + L2 * L2 + L3 * L3 + L4 * L4 - 2 * a2)
     quad = (4 * L2 * L4, 2 * (L2 * L3 + L3 * L4), L2 * L2 + L3 * L3 + L4 * L4 - 2 * L2 * L4)
-    pins = (lo[1] + MARGIN, hi[1] - MARGIN)
+    pins = (lo[1] + margin, hi[1] - margin)
     shoulder = tuple(math.pi / 2 + s * (q2 + off[1]) for q2 in pins)  # in-plane angle phi1 of each pin
     corners = []
     for q2, phi1 in zip(pins, shoulder):
-        for q3 in (lo[2] + MARGIN, hi[2] - MARGIN):
+        for q3 in (lo[2] + margin, hi[2] - margin):
             phi2 = phi1 + s * (q3 + off[2])
             corners.append((q2, q3, phi2, L1 * math.sin(phi1) + L2 * math.sin(phi2),
                             L1 * math.cos(phi1) + L2 * math.cos(phi2)))
     usable = all(v > 0 for v in (L1, L2, L3, L4))  # the cubic and quadratic need every link
     ctr = tuple(0.5 * (a + b) for a, b in zip(lo, hi))
-    lo_m = tuple(v + MARGIN - _TOL for v in lo)
-    hi_m = tuple(v - MARGIN + _TOL for v in hi)
+    lo_m = tuple(v + margin - _TOL for v in lo)
+    hi_m = tuple(v - margin + _TOL for v in hi)
     const = (L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, tuple(corners), usable, ctr, lo_m, hi_m)
     if len(_CACHE) > 64:
         _CACHE.clear()
-    _CACHE[id(pa)] = (pa, const)
+    _CACHE[(id(pa), margin)] = (pa, const)
     return const
 
 
@@ -119,7 +120,7 @@ def _bend1(value, j, s, off, ctr):
 
 def _candidates1(k, const, R, H):
     """Family k's candidates for one in-plane target (R, H) from the shoulder that keep joints 2..5 at least
-    MARGIN inside their limits: [(margin, q2, q3, q4, q5)], margin being the free joints' least room (rad)."""
+    const's margin inside their limits: [(room, q2, q3, q4, q5)], room being the free joints' least room (rad)."""
     L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable, ctr, lo_m, hi_m = const
     out = []
     if k == 0:
@@ -189,25 +190,29 @@ def _candidates1(k, const, R, H):
 def relaxed_one(pa: cf.PlanarArm, x, y, z, seed=None):
     """The relaxed rule for one target (m, base frame), seed (5,) floats or None.
 
-    Returns (q tuple (5,), sigma, family) -- sigma +1 with the base facing the target, -1 turned away --,
-    or None when no family has a candidate within the limits (then ``arpa.ik`` searches exactly).
+    Returns (q tuple (5,), sigma, family, margin) -- sigma +1 with the base facing the target, -1 turned
+    away; family an index into FAMILIES; margin the room kept (rad, one of MARGINS) --, or None when no
+    family has a candidate within the limits (then ``arpa.ik`` searches exactly).
     """
     branches = cf._branches1(pa.scalar, x, y, z, 0.0 if seed is None else seed[0])
     if not branches:
         return None
-    const = _constants(pa)
     wrap = cf._wrap1
-    for family in range(3):
-        scored = []
-        for q1, R, H, sigma in branches:
-            for margin, *planar in _candidates1(family, const, R, H):
-                q = (q1, *planar)
-                score = margin if seed is None else -sum(wrap(a - b, 0.0) ** 2 for a, b in zip(q, seed))
-                scored.append((score, q, sigma))
-        if scored:
-            top = max(sc for sc, _, _ in scored)
-            q, sigma = next((q, sigma) for sc, q, sigma in scored if sc >= top - TIE)  # see _relaxed_many
-            return q, sigma, family
+    for margin in MARGINS:
+        const = _constants(pa, margin)
+        for family in range(3):
+            scored = []
+            for q1, R, H, sigma in branches:
+                for c in _candidates1(family, const, R, H):
+                    q = (q1, c[1], c[2], c[3], c[4])
+                    score = c[0] if seed is None else -sum(wrap(a - b, 0.0) ** 2 for a, b in zip(q, seed))
+                    scored.append((score, q, sigma))
+            if len(scored) == 1:
+                return scored[0][1], scored[0][2], family, margin
+            if scored:
+                top = max(sc for sc, _, _ in scored)
+                q, sigma = next((q, sigma) for sc, q, sigma in scored if sc >= top - TIE)  # see _relaxed_many
+                return q, sigma, family, margin
     return None
 
 
@@ -257,22 +262,27 @@ def _quadratic_roots(a, b, c):
     return np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan)
 
 
-def _candidates(k, pa, R, H):
+def _drop_absent(roots):
+    """Roots (u, K) without the columns that are NaN for every target (the order of the rest is kept)."""
+    return roots[:, ~np.all(np.isnan(roots), axis=0)]
+
+
+def _candidates(k, const, R, H):
     """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (u, K) in _candidates1's order
     (NaN where absent) and which of the four the rule chose (free, a tuple of 4 bools)."""
-    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable = _constants(pa)[:14]
+    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable = const[:14]
     sign = np.array([1.0, -1.0])
     if k < 2 and not usable:
         return None, None
     if k == 0:
-        c = _cubic_roots(cubic[:3], cubic[3] - (R * R + H * H))[..., :, None]  # (u, 3, 1)
+        c = _drop_absent(_cubic_roots(cubic[:3], cubic[3] - (R * R + H * H)))[..., :, None]  # (u, <=3, 1)
         s1 = np.sqrt(1.0 - c * c)
         s2, c2 = 2 * s1 * c, 2 * c * c - 1
         s3, c3 = s1 * c2 + c * s2, c * c2 - s1 * s2
         lean = sign * np.arctan2(L2 * s1 + L3 * s2 + L4 * s3, L1 + L2 * c + L3 * c2 + L4 * c3)
         b = sign * np.arccos(c)  # (u, 3, 2)
         phi1 = np.arctan2(R, H)[..., None, None] - lean
-        shape = R.shape + (6,)
+        shape = R.shape + (-1,)
         q2 = _wrap_joint(s * (phi1 - math.pi / 2) - off[1], 1, lo, hi).reshape(shape)
         q3, q4, q5 = (_wrap_joint(s * b - off[j], j, lo, hi).reshape(shape) for j in (2, 3, 4))
         return (q2, q3, q4, q5), (True, True, True, True)
@@ -280,13 +290,13 @@ def _candidates(k, pa, R, H):
     if k == 1:
         for q2, phi1 in zip(pins, shoulder):
             vr, vh = R - L1 * math.sin(phi1), H - L1 * math.cos(phi1)
-            c = _quadratic_roots(quad[0], quad[1], quad[2] - (vr * vr + vh * vh))[..., :, None]  # (u, 2, 1)
+            c = _drop_absent(_quadratic_roots(quad[0], quad[1], quad[2] - (vr * vr + vh * vh)))[..., :, None]
             s1 = np.sqrt(1.0 - c * c)
             lean = sign * np.arctan2(L3 * s1 + L4 * 2 * s1 * c, L2 + L3 * c + L4 * (2 * c * c - 1))
             b = sign * np.arccos(c)
             phi2 = np.arctan2(vr, vh)[..., None, None] - lean
-            shape = R.shape + (4,)
-            parts.append((np.full(shape, q2), _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape),
+            shape = R.shape + (-1,)
+            parts.append((np.full(b.shape, q2).reshape(shape), _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape),
                           _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape),
                           _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)))
         free = (False, True, True, True)
@@ -306,18 +316,19 @@ def _candidates(k, pa, R, H):
     return tuple(np.concatenate([p[j] for p in parts], axis=-1) for j in range(4)), free
 
 
-CHUNK = 2048  # targets per vectorized pass (arrays that fit in the CPU cache run faster)
+CHUNK = 4096  # targets per vectorized pass (arrays that fit in the CPU cache run faster)
 
 
 def relaxed_many(pa: cf.PlanarArm, targets, seeds=None):
     """The relaxed rule for targets (N, 3) m, seeds (N, 5) or None.
 
     Returns q (N, 5) radians (NaN rows where no family has a candidate), sigma (N,) (+1 base facing the
-    target, -1 turned away; 0 where none) and family (N,) (index into FAMILIES, -1 where none).
+    target, -1 turned away; 0 where none), family (N,) (index into FAMILIES, -1 where none) and margin (N,)
+    (rad, the room kept; NaN where none).
     """
     targets = np.asarray(targets, dtype=float)
     n = targets.shape[0]
-    out = (np.full((n, 5), np.nan), np.zeros(n), np.full(n, -1))
+    out = (np.full((n, 5), np.nan), np.zeros(n), np.full(n, -1), np.full(n, np.nan))
     for i in range(0, n, CHUNK):
         part = _relaxed_many(pa, targets[i:i + CHUNK], None if seeds is None else seeds[i:i + CHUNK])
         for whole, piece in zip(out, part):
@@ -328,56 +339,61 @@ def relaxed_many(pa: cf.PlanarArm, targets, seeds=None):
 def _relaxed_many(pa, targets, seeds):
     n = targets.shape[0]
     q1, R, H, _, inside = cf.planar_target(pa, targets, 0.0 if seeds is None else seeds[:, 0])
-    lo, hi = _constants(pa)[6:8]
+    lo, hi = pa.scalar[7], pa.scalar[8]
     usable = (lo[0] - q1 <= cf._ANGLE_TOL) & (q1 - hi[0] <= cf._ANGLE_TOL) & inside[:, None]  # (N, 2)
     q = np.full((n, 5), np.nan)
     sigma = np.zeros(n)
     family = np.full(n, -1)
+    kept = np.full(n, np.nan)
     # Work on the usable (target, base branch) pairs only: most targets have one.
     tu, bu = np.nonzero(usable)
-    for k in range(3):
-        if tu.size == 0:
-            break
-        joints, free = _candidates(k, pa, R[tu, bu], H[tu, bu])  # 4 x (u, K)
-        if joints is None:
-            continue
-        inl = None
-        for j, qj in enumerate(joints, start=1):
-            ok = (qj >= lo[j] + MARGIN - _TOL) & (qj <= hi[j] - MARGIN + _TOL)
-            inl = ok if inl is None else inl & ok
-        if seeds is None:
-            score = None
+    for margin in MARGINS:
+        const = _constants(pa, margin)
+        lo_m, hi_m = const[15], const[16]
+        for k in range(3):
+            if tu.size == 0:
+                return q, sigma, family, kept
+            joints, free = _candidates(k, const, R[tu, bu], H[tu, bu])  # 4 x (u, K)
+            if joints is None or joints[0].shape[-1] == 0:  # no link lengths for it, or no root for any target
+                continue
+            inl = None
             for j, qj in enumerate(joints, start=1):
-                if free[j - 1]:
-                    m = np.minimum(qj - lo[j], hi[j] - qj)
-                    score = m if score is None else np.minimum(score, m)
-        else:
-            sd = seeds[tu]
-            score = -cf._wrap(q1[tu, bu] - sd[:, 0])[:, None] ** 2
+                ok = (qj >= lo_m[j]) & (qj <= hi_m[j])
+                inl = ok if inl is None else inl & ok
+            if seeds is None:
+                score = None
+                for j, qj in enumerate(joints, start=1):
+                    if free[j - 1]:
+                        m = np.minimum(qj - lo[j], hi[j] - qj)
+                        score = m if score is None else np.minimum(score, m)
+            else:
+                sd = seeds[tu]
+                score = -cf._wrap(q1[tu, bu] - sd[:, 0])[:, None] ** 2
+                for j, qj in enumerate(joints, start=1):
+                    score = score - cf._wrap(qj - sd[:, j, None]) ** 2
+            kk = joints[0].shape[-1]
+            dense = np.full((n, 2, kk), -np.inf)
+            dense[tu, bu] = np.where(inl, score, -np.inf)
+            dense = dense.reshape(n, -1)
+            top = np.max(dense, axis=1)
+            found = np.isfinite(top)
+            # The first candidate within TIE of the best: mirror-image postures (base facing / away with the
+            # joints negated) score the same up to rounding, and the first (facing) must win in both paths.
+            rows = np.flatnonzero(found)
+            best = np.argmax(dense[rows] >= (top[rows] - TIE)[:, None], axis=1)
+            br, kj = best // kk, best % kk
+            pos = np.full((n, 2), -1)
+            pos[tu, bu] = np.arange(tu.size)
+            u = pos[rows, br]
+            q[rows, 0] = q1[rows, br]
             for j, qj in enumerate(joints, start=1):
-                score = score - cf._wrap(qj - sd[:, j, None]) ** 2
-        kk = joints[0].shape[-1]
-        dense = np.full((n, 2, kk), -np.inf)
-        dense[tu, bu] = np.where(inl, score, -np.inf)
-        dense = dense.reshape(n, -1)
-        top = np.max(dense, axis=1)
-        found = np.isfinite(top)
-        # The first candidate within TIE of the best: mirror-image postures (base facing / away with the
-        # joints negated) score the same up to rounding, and the first (facing) must win in both paths.
-        rows = np.flatnonzero(found)
-        best = np.argmax(dense[rows] >= (top[rows] - TIE)[:, None], axis=1)
-        br, kj = best // kk, best % kk
-        pos = np.full((n, 2), -1)
-        pos[tu, bu] = np.arange(tu.size)
-        u = pos[rows, br]
-        q[rows, 0] = q1[rows, br]
-        for j, qj in enumerate(joints, start=1):
-            q[rows, j] = qj[u, kj]
-        sigma[rows] = np.where(br == 0, 1.0, -1.0)
-        family[rows] = k
-        keep = ~found[tu]
-        tu, bu = tu[keep], bu[keep]
-    return q, sigma, family
+                q[rows, j] = qj[u, kj]
+            sigma[rows] = np.where(br == 0, 1.0, -1.0)
+            family[rows] = k
+            kept[rows] = margin
+            keep = ~found[tu]
+            tu, bu = tu[keep], bu[keep]
+    return q, sigma, family, kept
 
 
 def main():
@@ -388,9 +404,9 @@ def main():
     arm = load_arm()
     pa = cf.planar_arm(arm)
     pts = np.array([[0.12, 0.0, 0.0], [0.10, 0.10, 0.15], [0.0, 0.15, 0.25], [0.06, 0.0, 0.0]])
-    q, _, family = relaxed_many(pa, pts)
-    for p, qi, f in zip(pts, q, family):
-        name = FAMILIES[f] if f >= 0 else "none (the exact search decides)"
+    q, _, family, margin = relaxed_many(pa, pts)
+    for p, qi, f, m in zip(pts, q, family, margin):
+        name = f"{FAMILIES[f]}, {math.degrees(m):.2f} deg from the limits" if f >= 0 else "none (the exact search decides)"
         err = np.linalg.norm(tip_position(arm, qi) - p) if f >= 0 else float("nan")
         print(f"{p}: {name}; q = {np.degrees(qi).round(1)} deg, error {err:.1e} m")
 

@@ -38,33 +38,35 @@ def bends(arm, q):
 def test_answers_are_exact_and_keep_room_to_every_limit(arm):
     pa = ik_closed_form.planar_arm(arm)
     targets = np.vstack([joint_space_targets(arm, 10_000, 1), table_targets(2000, 2)])
-    q, sigma, family = ik_relaxed.relaxed_many(pa, targets)
+    q, sigma, family, margin = ik_relaxed.relaxed_many(pa, targets)
     found = family >= 0
-    assert found.mean() > 0.9
+    assert found.mean() > 0.9 and set(margin[found]) <= set(ik_relaxed.MARGINS)
     qf = q[found]
     assert np.max(np.linalg.norm(tip_position(arm, qf) - targets[found], axis=1)) < 1e-12
     lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
     assert np.all(qf[:, 0] >= lo[0] - 1e-12) and np.all(qf[:, 0] <= hi[0] + 1e-12)  # the base: set by the target
-    m = ik_relaxed.MARGIN - 1e-12
+    m = margin[found][:, None] - 1e-12
     assert np.all(qf[:, 1:] >= lo[1:] + m) and np.all(qf[:, 1:] <= hi[1:] - m)
     assert np.isnan(q[~found]).all() and np.all(sigma[~found] == 0)
 
 
 def test_each_family_is_the_posture_it_promises(arm):
     pa = ik_closed_form.planar_arm(arm)
-    q, _, family = ik_relaxed.relaxed_many(pa, np.vstack([joint_space_targets(arm, 5000, 3), table_targets(2000, 4)]))
-    lo, hi, m = arm.joint_limits[:, 0], arm.joint_limits[:, 1], ik_relaxed.MARGIN
+    q, _, family, margin = ik_relaxed.relaxed_many(pa, np.vstack([joint_space_targets(arm, 5000, 3),
+                                                                     table_targets(2000, 4)]))
+    lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
     relaxed, pinned, corner = (q[family == k] for k in range(3))
+    m_pinned, m_corner = margin[family == 1], margin[family == 2]
     assert len(relaxed) and len(pinned)
     b = bends(arm, relaxed)
     np.testing.assert_allclose(b[:, 1], b[:, 0], atol=1e-12)  # elbow = wrist = pointer
     np.testing.assert_allclose(b[:, 2], b[:, 0], atol=1e-12)
-    at_limit = lambda v, j: np.minimum(np.abs(v - (lo[j] + m)), np.abs(v - (hi[j] - m)))  # noqa: E731
-    assert np.all(at_limit(pinned[:, 1], 1) < 1e-12)  # shoulder 1 deg inside a limit
+    at_limit = lambda v, j, m: np.minimum(np.abs(v - (lo[j] + m)), np.abs(v - (hi[j] - m)))  # noqa: E731
+    assert np.all(at_limit(pinned[:, 1], 1, m_pinned) < 1e-12)  # shoulder at the margin inside a limit
     b = bends(arm, pinned)
     np.testing.assert_allclose(b[:, 2], b[:, 1], atol=1e-12)  # wrist = pointer
     if len(corner):
-        assert np.all(at_limit(corner[:, 1], 1) < 1e-12) and np.all(at_limit(corner[:, 2], 2) < 1e-12)
+        assert np.all(at_limit(corner[:, 1], 1, m_corner) < 1e-12) and np.all(at_limit(corner[:, 2], 2, m_corner) < 1e-12)
 
 
 def test_the_cubic_gives_the_bend_a_direct_root_search_finds():
@@ -73,8 +75,7 @@ def test_the_cubic_gives_the_bend_a_direct_root_search_finds():
     pa = ik_closed_form.planar_arm(arm)
     L1, L2, L3, L4 = pa.lengths
     reach = lambda beta: abs(L1 + L2 * np.exp(1j * beta) + L3 * np.exp(2j * beta) + L4 * np.exp(3j * beta))  # noqa: E731
-    const = ik_relaxed._constants(pa)
-    cubic = const[8]
+    cubic = ik_relaxed._constants(pa, ik_relaxed.MARGINS[0])[8]
     for d in np.linspace(0.10, 0.26, 17):
         roots = ik_relaxed._cubic_roots1(cubic[0], cubic[1], cubic[2], cubic[3] - d * d)
         assert len(roots) == 1  # |z| falls monotonically with the bend for these lengths
@@ -85,12 +86,12 @@ def test_the_cubic_gives_the_bend_a_direct_root_search_finds():
 def test_without_a_seed_it_takes_the_candidate_with_the_most_room():
     arm = load_arm("arpa2018")
     pa = ik_closed_form.planar_arm(arm)
-    const = ik_relaxed._constants(pa)
     lo, hi = arm.joint_limits[:, 0], arm.joint_limits[:, 1]
     for t in joint_space_targets(arm, 300, 5):
         hit = ik_relaxed.relaxed_one(pa, *t.tolist())
         if hit is None or hit[2] != 0:
             continue
+        const = ik_relaxed._constants(pa, hit[3])
         q = np.array(hit[0])
         room = np.min(np.minimum(q[1:] - lo[1:], hi[1:] - q[1:]))
         for q1, R, H, _ in ik_closed_form._branches1(pa.scalar, *t.tolist(), 0.0):
@@ -104,13 +105,13 @@ def test_scalar_and_batch_forms_agree(arm):
     rng = np.random.default_rng(8)
     seeds = rng.uniform(arm.joint_limits[:, 0], arm.joint_limits[:, 1], (len(targets), 5))
     for sd in (None, seeds):
-        q, sigma, family = ik_relaxed.relaxed_many(pa, targets, sd)
+        q, sigma, family, margin = ik_relaxed.relaxed_many(pa, targets, sd)
         for k, t in enumerate(targets):
             one = ik_relaxed.relaxed_one(pa, *t.tolist(), None if sd is None else sd[k].tolist())
             if one is None:
                 assert family[k] == -1
                 continue
-            assert (one[1], one[2]) == (sigma[k], family[k])
+            assert (one[1], one[2], one[3]) == (sigma[k], family[k], margin[k])
             np.testing.assert_allclose(one[0], q[k], rtol=0, atol=1e-12)
 
 
@@ -141,7 +142,7 @@ def test_solve_uses_the_relaxed_posture_and_reports_its_pitch(arm):
 def test_where_no_family_fits_the_steepest_rule_decides():
     arm = load_arm("arpa2018")
     pa = ik_closed_form.planar_arm(arm)
-    target = [0.06, 0.0, 0.0]  # on the table close to the base: every relaxed posture breaks a limit
+    target = [0.0572, 0.0, 0.0]  # on the table at the inner edge of the ring: every relaxed posture breaks a limit
     assert ik_relaxed.relaxed_one(pa, *target) is None
     r, steep = ik.solve(arm, target), ik.solve(arm, target, pitch=ik.STEEPEST)
     assert r.ok and np.array_equal(r.q, steep.q) and r.pitch == steep.pitch
