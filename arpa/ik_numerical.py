@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from arpa.kinematics import jacobian, joint_frames
+from arpa.kinematics import jacobian, joint_frames, joint_frames_checked
 from arpa.model import ArmModel
 
 PITCH_WEIGHT = 0.1  # metres per radian: 1 rad of pitch error costs like 0.1 m of position error
@@ -39,7 +39,7 @@ def pointer_pitch_from_frames(frames):
 
 def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
     """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5)."""
-    frames = joint_frames(arm, q)
+    frames = joint_frames_checked(arm, q)  # q is clipped to the limits by refine: finite, shape (M, 5)
     J6 = jacobian(arm, q, frames=frames)
     tip = frames[:, -1, :3, 3]
     res = np.zeros((q.shape[0], 4))
@@ -79,6 +79,7 @@ def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL, group=No
     cost = np.sum(res * res, axis=1)
     active = np.flatnonzero(cost > tol * tol)
     eye = np.eye(5)
+    done = None if group is None else np.zeros(int(group.max()) + 1 if m else 0, bool)  # groups with a converged start
     it = 0
     for it in range(1, max_iter + 1):
         if active.size == 0:
@@ -106,10 +107,11 @@ def refine(arm: ArmModel, q0, target, pitch=None, max_iter=60, tol=TOL, group=No
         q[ia], res[ia], J[ia], cost[ia] = q_new[good], res_new[good], J_new[good], cost_new[good]
         lam[ia] = np.maximum(lam[ia] / 3.0, 1e-12)
         lam[active[~good]] *= 8.0
-        keep = (cost[active] > tol * tol) & (lam[active] < 1e6)
-        if group is not None and not keep.all():
-            done = np.unique(group[active[cost[active] <= tol * tol]])
-            keep &= ~np.isin(group[active], done)
+        converged = cost[active] <= tol * tol
+        keep = ~converged & (lam[active] < 1e6)
+        if group is not None and converged.any():
+            done[group[active[converged]]] = True
+            keep &= ~done[group[active]]
         active = active[keep]
     return q, np.sqrt(cost), it
 

@@ -13,30 +13,55 @@ from arpa.model import ArmModel, check_joint_vector
 
 def link_transforms(arm: ArmModel, q) -> np.ndarray:
     """The six link transforms T_{i-1,i} (five joints, then the tool): shape (..., 6, 4, 4)."""
-    q = check_joint_vector(q)
+    return _link_transforms(arm, check_joint_vector(q))
+
+
+def _link_transforms(arm: ArmModel, q: np.ndarray) -> np.ndarray:
+    """link_transforms for q already checked (a float array (..., 5) of finite radians)."""
+    const, cos_part, sin_part = _dh_parts(arm)
     theta = np.concatenate([q, np.zeros(q.shape[:-1] + (1,))], axis=-1) + arm.theta_offset
-    ct, st = np.cos(theta), np.sin(theta)
+    return const + np.cos(theta)[..., None, None] * cos_part + np.sin(theta)[..., None, None] * sin_part
+
+
+_PARTS: dict[int, tuple] = {}
+
+
+def _dh_parts(arm: ArmModel):
+    """T_{i-1,i} = Rx(alpha) Tx(a) Rz(theta) Tz(d) is linear in (1, cos theta, sin theta): the three (6, 4, 4)
+    coefficient arrays, computed once per arm (ArmModel is frozen)."""
+    hit = _PARTS.get(id(arm))
+    if hit is not None and hit[0] is arm:
+        return hit[1]
     ca, sa = np.cos(arm.alpha), np.sin(arm.alpha)
-    T = np.zeros(theta.shape + (4, 4))
-    # Rx(alpha) Tx(a) Rz(theta) Tz(d), multiplied out.
-    T[..., 0, 0] = ct
-    T[..., 0, 1] = -st
-    T[..., 0, 3] = arm.a
-    T[..., 1, 0] = st * ca
-    T[..., 1, 1] = ct * ca
-    T[..., 1, 2] = -sa
-    T[..., 1, 3] = -sa * arm.d
-    T[..., 2, 0] = st * sa
-    T[..., 2, 1] = ct * sa
-    T[..., 2, 2] = ca
-    T[..., 2, 3] = ca * arm.d
-    T[..., 3, 3] = 1.0
-    return T
+    n = len(arm.alpha)
+    const, cos_part, sin_part = np.zeros((n, 4, 4)), np.zeros((n, 4, 4)), np.zeros((n, 4, 4))
+    const[:, 0, 3] = arm.a
+    const[:, 1, 2] = -sa
+    const[:, 1, 3] = -sa * arm.d
+    const[:, 2, 2] = ca
+    const[:, 2, 3] = ca * arm.d
+    const[:, 3, 3] = 1.0
+    cos_part[:, 0, 0] = 1.0
+    cos_part[:, 1, 1] = ca
+    cos_part[:, 2, 1] = sa
+    sin_part[:, 0, 1] = -1.0
+    sin_part[:, 1, 0] = ca
+    sin_part[:, 2, 0] = sa
+    if len(_PARTS) > 64:
+        _PARTS.clear()
+    _PARTS[id(arm)] = (arm, (const, cos_part, sin_part))
+    return const, cos_part, sin_part
 
 
 def joint_frames(arm: ArmModel, q) -> np.ndarray:
     """Base-frame poses of joint frames 1..5 and the tool: shape (..., 6, 4, 4). z of frame i is joint i's axis."""
-    links = link_transforms(arm, q)
+    return joint_frames_checked(arm, check_joint_vector(q))
+
+
+def joint_frames_checked(arm: ArmModel, q: np.ndarray) -> np.ndarray:
+    """joint_frames for q the caller has checked already (a float array (..., 5) of finite radians): the
+    inner loop of the numerical IK calls this, where the check would cost a third of the time."""
+    links = _link_transforms(arm, q)
     frames = np.empty_like(links)
     acc = links[..., 0, :, :]
     frames[..., 0, :, :] = acc
