@@ -222,8 +222,9 @@ def _relaxed_result(pa, hit, target):
 
 
 def _result(arm, q, target, pitch_wanted, method, reason="", hand=math.nan):
-    error = float(np.linalg.norm(tip_position(arm, q) - target))
-    pitch = float(pointer_pitch(arm, q))
+    frames = joint_frames(arm, q)
+    error = float(np.linalg.norm(frames[-1, :3, 3] - target))
+    pitch = float(nm.pointer_pitch_from_frames(frames))
     pitch_ok = pitch_wanted is None or abs((pitch - pitch_wanted + math.pi) % (2 * math.pi) - math.pi) < 1e-6
     ok = (not reason) and error <= TOL and pitch_ok and bool(arm.within_limits(q))
     if not ok and not reason:

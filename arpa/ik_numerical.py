@@ -133,12 +133,13 @@ def solve_batch(arm: ArmModel, targets, pitch=None, seeds=None, restarts=32, tol
     if seeds is not None:
         starts = np.concatenate([np.asarray(seeds, dtype=float)[:, None, :], starts], axis=1)
     q, res = _best_of(arm, starts, targets, pitch, max_iter, tol)
-    rng = np.random.default_rng(rng_seed)
+    rng = None
     batch = 8
     for _ in range(0, restarts, batch):
         todo = np.flatnonzero(res > tol)
         if todo.size == 0:
             break
+        rng = np.random.default_rng(rng_seed) if rng is None else rng
         tries = rng.uniform(lo, hi, (todo.size, batch, 5))
         qt, rt = _best_of(arm, tries, targets[todo], None if pitch is None else pitch[todo], max_iter, tol)
         better = rt < res[todo]
