@@ -7,9 +7,16 @@ Target sets (position only, the task every solver here can take):
 Success = tip within 0.1 mm of the target (checked with arpa's FK) and every joint within its limits.
 Times are per solve (wall clock, time.perf_counter around each call); batch rows give total / N.
 
+arpa rows: the closed form with the default (relaxed) rule and with the steepest rule, scalar (one
+``ik.solve`` per target) and batch (``ik.solve_many`` over the set); the numerical solver likewise.
+
 Peers (optional, see benchmarks/requirements-peers.txt): ikpy, pybullet calculateInverseKinematics
 (defaults, and 1000 iterations), roboticstoolbox-python ik_LM (C++; tolerance 1e-10 because its default
-reports success on millimetre misses; joint limits on). A peer that is not installed is listed as such.
+reports success on millimetre misses; joint limits on), and pinocchio's damped least-squares recipe
+(its documentation's example, on the tip position: step 0.1, damping 1e-12, up to 1000 iterations, stopping
+at 1e-6 m, starting at the neutral pose; the recipe knows no joint limits, so each step is clipped to them).
+A peer that is not installed is listed as such.
+At the end the run checks issue 3's speed goals against the fastest peer measured in the same run.
 
     .venv/bin/python benchmarks/bench_ik.py            # full run: 10,000 targets per set (~10 min)
     .venv/bin/python benchmarks/bench_ik.py --quick    # smoke run: 200 targets
@@ -78,11 +85,16 @@ def arpa_solvers(arm):
         r = ik.solve(arm, t, method="closed_form")
         return r.q if r.ok else np.full(5, np.nan)
 
+    def steepest(t):
+        r = ik.solve(arm, t, pitch=ik.STEEPEST, method="closed_form")
+        return r.q if r.ok else np.full(5, np.nan)
+
     def numerical(t):
         r = ik.solve(arm, t, method="numerical")
         return r.q if r.ok else np.full(5, np.nan)
 
-    return {"arpa closed form (scalar)": closed, "arpa numerical (scalar)": numerical}
+    return {"arpa closed form (scalar)": closed, "arpa closed form, steepest (scalar)": steepest,
+            "arpa numerical (scalar)": numerical}
 
 
 def peer_solvers(arm, name):
@@ -133,6 +145,29 @@ def peer_solvers(arm, name):
         out["roboticstoolbox ik_LM (C++)"] = lm
     except ImportError:
         out["roboticstoolbox"] = "not installed"
+    try:
+        import pinocchio as pin
+
+        model = pin.buildModelFromUrdf(path)
+        data = model.createData()
+        tip = model.getFrameId("tip")
+        lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+
+        def dls(t, it_max=1000, dt=0.1, damp=1e-12, eps=1e-6):
+            q = pin.neutral(model)
+            for _ in range(it_max):
+                pin.framesForwardKinematics(model, data, q)
+                err = data.oMf[tip].translation - t
+                if np.linalg.norm(err) < eps:
+                    break
+                J = pin.computeFrameJacobian(model, data, q, tip, pin.LOCAL_WORLD_ALIGNED)[:3]
+                v = -J.T @ np.linalg.solve(J @ J.T + damp * np.eye(3), err)
+                q = np.clip(pin.integrate(model, q, v * dt), lo, hi)  # the recipe has no limits: clip, as users do
+            return q
+
+        out["pinocchio DLS recipe"] = dls
+    except ImportError:
+        out["pinocchio"] = "not installed"
     return out
 
 
@@ -147,8 +182,13 @@ def machine():
     return f"{time.strftime('%Y-%m-%d %H:%M %Z')}, {os.cpu_count()} CPUs, {cpu}, Python {platform.python_version()}, numpy {np.__version__}"
 
 
+RESULTS = {}  # (label, set) -> (success fraction, median us per solve, targets per second or None)
+
+
 def row(label, set_name, ok, err, times=None, batch_s=None):
     n = len(ok)
+    RESULTS[label, set_name] = (ok.mean(), (batch_s / n if batch_s is not None else np.median(times)) * 1e6,
+                                n / batch_s if batch_s is not None else None)
     max_err = f"{np.max(err[ok]) * 1000:.1e}" if ok.any() else "-"
     med_err = np.median(err) * 1000
     med_err = f"{med_err:.1e}" if np.isfinite(med_err) else "none"
@@ -196,6 +236,9 @@ def main():
         q, _ = ik.solve_many(arm, targets)
         row("arpa closed form batch", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
         t0 = time.perf_counter()
+        q, _ = ik.solve_many(arm, targets, pitch=ik.STEEPEST)
+        row("arpa closed form batch, steepest", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
+        t0 = time.perf_counter()
         q, _ = ik.solve_many(arm, targets, method="numerical")
         row("arpa numerical batch", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
         for label, fn in peer_solvers(arm, args.arm).items():
@@ -206,6 +249,35 @@ def main():
             qs, times = run_scalar(fn, sub)
             ok, err = score(arm, qs, sub)
             row(label, set_name, ok, err, times)
+    check_goals()
+
+
+def check_goals():
+    """Issue 3's goals against the fastest peer of this run (peers that solve at least half the set)."""
+    print("\nGoals (issue 3), against this run's peers:")
+    peers = {k: v for k, v in RESULTS.items() if not k[0].startswith("arpa")}
+    for set_name, factor in (("A", 0.5), ("B", 0.1)):
+        solving = {k[0]: v for k, v in peers.items() if k[1] == set_name and v[0] >= 0.5}
+        mine = RESULTS.get(("arpa closed form (scalar)", set_name))
+        if not solving or mine is None:
+            print(f"  {set_name}: no peer solved half the set; nothing to compare with")
+            continue
+        name, (_, med, _) = min(solving.items(), key=lambda kv: kv[1][1])
+        verdict = "met" if mine[1] <= factor * med else "MISSED"
+        print(f"  {set_name}: arpa closed form scalar median {mine[1]:.1f} us <= {factor:g} x fastest peer "
+              f"({name}, {med:.0f} us) = {factor * med:.1f} us: {verdict}")
+    for set_name in ("A", "B"):
+        cf_ok = RESULTS.get(("arpa closed form (scalar)", set_name), (0,))[0]
+        batch = RESULTS.get(("arpa closed form batch", set_name))
+        num = RESULTS.get(("arpa numerical (scalar)", set_name))
+        print(f"  {set_name}: closed form success {cf_ok * 100:.1f} % (goal 100 %): {'met' if cf_ok == 1.0 else 'MISSED'}")
+        if batch:
+            print(f"  {set_name}: batch {batch[2]:,.0f} targets/s (goal >= 1,000,000/s): "
+                  f"{'met' if batch[2] >= 1e6 else 'MISSED'}")
+        if num:
+            good = num[0] >= 0.999 and num[1] < 1000
+            print(f"  {set_name}: numerical {num[0] * 100:.2f} % at {num[1]:.0f} us median (goal >= 99.9 % under "
+                  f"1000 us): {'met' if good else 'MISSED'}")
 
 
 if __name__ == "__main__":
