@@ -20,13 +20,14 @@ angles to the horizontal in the arm plane, measured from the horizontal directio
 base axis towards the target side: 0 = horizontal outwards, +pi/2 = straight up, -pi/2 = straight down,
 +-pi = horizontal back towards the base axis.
 
-Choosing the free angles (the rule ``arpa.ik.solve`` uses):
+Choosing the free angles (the rules ``arpa.ik.solve`` uses at a given pitch, and for ``pitch=STEEPEST``; its
+default with the pitch free is the relaxed posture of ``arpa.ik_relaxed``, which falls back on this search):
 
 * Hand pitch: every joint limit turns into a few boundary values of the hand angle (each one a
   ``cos(angle - c) = k`` equation, solved exactly), so the hand angles that keep every joint inside its
   limits form a union of intervals, found exactly. The default takes the middle of the widest interval
   (the posture that stays farthest from the limits); with a seed, the interval middle closest to the seed.
-* Pointer pitch (when not given): straight down (-pi/2) if its widest hand interval is at least
+* Pointer pitch (the steepest rule): straight down (-pi/2) if its widest hand interval is at least
   ``COMFORT_HAND_RANGE`` wide, otherwise the steepest pitch whose hand interval is that wide, otherwise
   the pitch with the widest hand interval (found on a 6 deg grid refined to 0.5 deg; 0.25 deg near the
   edge of the workspace). Straight down is preferred because the table controller touches markers on

@@ -284,7 +284,12 @@ def _candidates(k, const, R, H):
         phi1 = np.arctan2(R, H)[..., None, None] - lean
         shape = R.shape + (-1,)
         q2 = _wrap_joint(s * (phi1 - math.pi / 2) - off[1], 1, lo, hi).reshape(shape)
-        q3, q4, q5 = (_wrap_joint(s * b - off[j], j, lo, hi).reshape(shape) for j in (2, 3, 4))
+        bent = {}  # joints 3-5 share the bend: computed once per distinct (offset, limit centre)
+        for j in (2, 3, 4):
+            key = (off[j], lo[j] + hi[j])
+            if key not in bent:
+                bent[key] = _wrap_joint(s * b - off[j], j, lo, hi).reshape(shape)
+        q3, q4, q5 = (bent[off[j], lo[j] + hi[j]] for j in (2, 3, 4))
         return (q2, q3, q4, q5), (True, True, True, True)
     parts = []
     if k == 1:
@@ -356,14 +361,18 @@ def _relaxed_many(pa, targets, seeds):
             joints, free = _candidates(k, const, R[tu, bu], H[tu, bu])  # 4 x (u, K)
             if joints is None or joints[0].shape[-1] == 0:  # no link lengths for it, or no root for any target
                 continue
-            inl = None
+            inl, seen = None, set()
             for j, qj in enumerate(joints, start=1):
+                if (id(qj), lo_m[j], hi_m[j]) in seen:  # the same array with the same limits: checked already
+                    continue
+                seen.add((id(qj), lo_m[j], hi_m[j]))
                 ok = (qj >= lo_m[j]) & (qj <= hi_m[j])
                 inl = ok if inl is None else inl & ok
             if seeds is None:
-                score = None
+                score, seen = None, set()
                 for j, qj in enumerate(joints, start=1):
-                    if free[j - 1]:
+                    if free[j - 1] and (id(qj), lo[j], hi[j]) not in seen:
+                        seen.add((id(qj), lo[j], hi[j]))
                         m = np.minimum(qj - lo[j], hi[j] - qj)
                         score = m if score is None else np.minimum(score, m)
             else:
@@ -372,15 +381,21 @@ def _relaxed_many(pa, targets, seeds):
                 for j, qj in enumerate(joints, start=1):
                     score = score - cf._wrap(qj - sd[:, j, None]) ** 2
             kk = joints[0].shape[-1]
-            dense = np.full((n, 2, kk), -np.inf)
-            dense[tu, bu] = np.where(inl, score, -np.inf)
-            dense = dense.reshape(n, -1)
-            top = np.max(dense, axis=1)
+            # Candidates first (branch, then family order), targets last: numpy reduces fast across rows.
+            dense = np.full((2, kk, n), -np.inf)
+            dense[bu, :, tu] = np.where(inl, score, -np.inf)
+            dense = dense.reshape(2 * kk, n)
+            top = dense.max(axis=0)
             found = np.isfinite(top)
             # The first candidate within TIE of the best: mirror-image postures (base facing / away with the
             # joints negated) score the same up to rounding, and the first (facing) must win in both paths.
+            thr = top - TIE
+            first = np.zeros(n, dtype=int)
+            for c in range(2 * kk - 1, 0, -1):
+                first = np.where(dense[c] >= thr, c, first)
+            first = np.where(dense[0] >= thr, 0, first)
             rows = np.flatnonzero(found)
-            best = np.argmax(dense[rows] >= (top[rows] - TIE)[:, None], axis=1)
+            best = first[rows]
             br, kj = best // kk, best % kk
             pos = np.full((n, 2), -1)
             pos[tu, bu] = np.arange(tu.size)
