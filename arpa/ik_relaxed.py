@@ -301,9 +301,11 @@ def _candidates(k, const, R, H):
             b = sign * np.arccos(c)
             phi2 = np.arctan2(vr, vh)[..., None, None] - lean
             shape = R.shape + (-1,)
-            parts.append((np.full(b.shape, q2).reshape(shape), _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape),
-                          _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape),
-                          _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)))
+            q4 = _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape)
+            same = (off[4], lo[4] + hi[4]) == (off[3], lo[3] + hi[3])  # wrist and pointer share the bend
+            q5 = q4 if same else _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)
+            parts.append((np.full(b.shape, q2).reshape(shape),
+                          _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape), q4, q5))
         free = (False, True, True, True)
     else:
         for q2, q3, phi2, er, eh in corners:
@@ -318,7 +320,11 @@ def _candidates(k, const, R, H):
             parts.append((np.full(eps.shape, q2), np.full(eps.shape, q3),
                           _wrap_joint(s * (phi3 - phi2) - off[3], 3, lo, hi), _wrap_joint(s * eps - off[4], 4, lo, hi)))
         free = (False, False, True, True)
-    return tuple(np.concatenate([p[j] for p in parts], axis=-1) for j in range(4)), free
+    cols = []
+    for j in range(4):  # keep arrays shared between joints shared (they are checked once)
+        shared = j > 0 and all(p[j] is p[j - 1] for p in parts)
+        cols.append(cols[-1] if shared else np.concatenate([p[j] for p in parts], axis=-1))
+    return tuple(cols), free
 
 
 CHUNK = 4096  # targets per vectorized pass (arrays that fit in the CPU cache run faster)

@@ -5,7 +5,8 @@ Target sets (position only, the task every solver here can take):
   A  FK positions of random in-limit configurations (uniform in joint space, seeded);
   B  points on the table plane z = 0, uniform in area over the reachable ring 0.060-0.194 m, any azimuth.
 Success = tip within 0.1 mm of the target (checked with arpa's FK) and every joint within its limits.
-Times are per solve (wall clock, time.perf_counter around each call); batch rows give total / N.
+Times are per solve (wall clock, time.perf_counter around each call); batch rows give total / N, the median
+of 5 runs over the whole set (one run for the slow batch rows).
 
 arpa rows: the closed form with the default (relaxed) rule and with the steepest rule, scalar (one
 ``ik.solve`` per target) and batch (``ik.solve_many`` over the set); the numerical solver likewise.
@@ -38,6 +39,7 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+import arpa.sim  # noqa: E402,F401  (imports pybullet without its build-time banner)
 from arpa import ik  # noqa: E402
 from arpa.kinematics import tip_position  # noqa: E402
 from arpa.model import load_arm  # noqa: E402
@@ -68,6 +70,16 @@ def score(arm, q, targets):
     inside = np.zeros(len(targets), bool)
     inside[have] = arm.within_limits(q[have], tol=1e-9)
     return (err < SUCCESS_M) & inside, err
+
+
+def run_batch(fn, repeats=5):
+    """q from fn() and the median wall time (s) of `repeats` runs."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        q = fn()
+        times.append(time.perf_counter() - t0)
+    return q, float(np.median(times))
 
 
 def run_scalar(fn, targets):
@@ -228,19 +240,14 @@ def main():
             qs, times = run_scalar(lambda k: ik.solve(arm, targets[int(k)], pitch=pitch[int(k)]).q, np.arange(n))
             ok, err = score(arm, qs, targets)
             row("arpa closed form, pitch given", set_name, ok, err, times)
-            t0 = time.perf_counter()
-            q, _ = ik.solve_many(arm, targets, pitch=pitch)
-            row("arpa closed form batch, pitch given", set_name, *score(arm, q, targets),
-                batch_s=time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        q, _ = ik.solve_many(arm, targets)
-        row("arpa closed form batch", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        q, _ = ik.solve_many(arm, targets, pitch=ik.STEEPEST)
-        row("arpa closed form batch, steepest", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        q, _ = ik.solve_many(arm, targets, method="numerical")
-        row("arpa numerical batch", set_name, *score(arm, q, targets), batch_s=time.perf_counter() - t0)
+            q, dt = run_batch(lambda: ik.solve_many(arm, targets, pitch=pitch)[0])
+            row("arpa closed form batch, pitch given", set_name, *score(arm, q, targets), batch_s=dt)
+        q, dt = run_batch(lambda: ik.solve_many(arm, targets)[0])
+        row("arpa closed form batch", set_name, *score(arm, q, targets), batch_s=dt)
+        q, dt = run_batch(lambda: ik.solve_many(arm, targets, pitch=ik.STEEPEST)[0], repeats=1)
+        row("arpa closed form batch, steepest", set_name, *score(arm, q, targets), batch_s=dt)
+        q, dt = run_batch(lambda: ik.solve_many(arm, targets, method="numerical")[0], repeats=1)
+        row("arpa numerical batch", set_name, *score(arm, q, targets), batch_s=dt)
         for label, fn in peer_solvers(arm, args.arm).items():
             if isinstance(fn, str):
                 print(f"| {label:<35} | {set_name}   | {fn} |")
