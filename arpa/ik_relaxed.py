@@ -22,9 +22,10 @@ angle is set by the target's direction): 1 deg, or where no family manages that,
 Within the first family that has one, the answer is the candidate whose free joints stay farthest from
 their limits, or with a seed the one nearest the seed (joint space).
 Each candidate is one closed-form evaluation, so the whole rule costs a few microseconds per target. When
-no family has a candidate (none of 10,000 targets over the joint space of arpa2018 or on its table;
-unreachable targets, of course), ``arpa.ik`` falls back to the exact search of ``arpa.ik_closed_form`` (steepest comfortable pitch),
-which also says why a target cannot be reached.
+no family has a candidate (a reachable target only right at the edge of the workspace: none of 10,000
+targets over arpa2018's joint space or on its table ring; every unreachable target), ``arpa.ik`` falls
+back on the exact search of ``arpa.ik_closed_form`` (steepest comfortable pitch), which also says why a
+target cannot be reached.
 
 ``relaxed_one`` (one target, Python floats) and ``relaxed_many`` (numpy) return the same answers.
 Units: metres and radians.
@@ -42,7 +43,7 @@ MARGINS = (math.radians(1.0), math.radians(0.25))  # rad: room to every limit bu
 FAMILIES = ("relaxed", "shoulder pinned", "shoulder and elbow pinned")
 TIE = 1e-9  # rad (or rad^2 with a seed): scores this close count as equal; the first candidate wins
 _TOL = 1e-12  # rad: a pinned joint sits exactly at the margin; count it as inside despite rounding
-_CACHE: dict[int, tuple] = {}
+_CACHE: dict[tuple, tuple] = {}
 
 
 def _constants(pa: cf.PlanarArm, margin: float) -> tuple:
