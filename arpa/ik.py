@@ -13,7 +13,8 @@ The rules that choose them:
 
 * ``pitch=None`` (the default): the **relaxed** posture (``arpa.ik_relaxed``): elbow, wrist and pointer bend
   by the same angle, the shoulder aims the curl, every joint at least 1 deg inside its limits (if the
-  shoulder cannot, it is pinned 1 deg inside its limit and the rest relax; then the elbow too). It is one
+  shoulder cannot, it is pinned 1 deg inside its limit and the rest relax; then the elbow too; then the
+  same with 0.25 deg of room). It is one
   closed-form evaluation, a few microseconds, and a posture a person would call natural. Where no such
   posture exists (rare: the edge of the workspace), the steepest rule below decides.
 * ``pitch=STEEPEST`` ("steepest"): straight down (-pi/2) when that leaves the joints at least ~1 deg inside
