@@ -371,7 +371,7 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
     else:
         q, ok = _closed_form_many(pa, pts, None if isinstance(pitch, str) else pitch)
     # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
-    good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
+    good = ok & arm.within_limits(q)  # NaN rows compare False
     d = cf.tip_positions(pa, q[good]) - pts[good]
     good[good] &= d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2 <= TOL * TOL
     q[~good] = np.nan

@@ -234,7 +234,7 @@ def _wrap_joint(q, k, lo, hi):
 
 
 def _cubic_roots(coef, d):
-    """_cubic_roots1 for constant a, b, c and d (...): roots (..., 3), NaN where absent or outside [-1, 1]."""
+    """_cubic_roots1 for constant a, b, c and d (u,): roots (3, u), NaN where absent or outside [-1, 1]."""
     a = coef[0]
     b, c = coef[1] / a, coef[2] / a
     d = d / a
@@ -243,47 +243,48 @@ def _cubic_roots(coef, d):
     disc = 0.25 * q * q + p * p * p / 27.0
     one = disc >= 0.0
     sq = np.sqrt(np.where(one, disc, 0.0))
-    x = np.full(d.shape + (3,), np.nan)
-    x[..., 0] = np.cbrt(-0.5 * q + sq) + np.cbrt(-0.5 * q - sq) - b / 3.0
+    x = np.full((3,) + d.shape, np.nan)
+    x[0] = np.cbrt(-0.5 * q + sq) + np.cbrt(-0.5 * q - sq) - b / 3.0
     if p < 0.0:  # p is a constant of the arm: three real roots are possible
         r = 2.0 * math.sqrt(-p / 3.0)
         th = np.arccos(np.clip(3.0 * q / (p * r), -1.0, 1.0)) / 3.0
         for k in range(3):
-            trig = r * np.cos(th - 2.0 * math.pi * k / 3.0) - b / 3.0
-            x[..., k] = np.where(one, x[..., k], trig)
-    f, df = ((x + b) * x + c) * x + d[..., None], (3.0 * x + 2.0 * b) * x + c
+            x[k] = np.where(one, x[k], r * np.cos(th - 2.0 * math.pi * k / 3.0) - b / 3.0)
+    f, df = ((x + b) * x + c) * x + d, (3.0 * x + 2.0 * b) * x + c
     x = x - np.divide(f, df, out=np.zeros_like(f), where=df != 0.0)
     return np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan)
 
 
 def _quadratic_roots(a, b, c):
+    """Real roots of a x^2 + b x + c for constant a, b and c (u,) in [-1, 1]: (2, u), NaN where absent."""
     disc = b * b - 4.0 * a * c
     sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
-    x = np.stack([(-b + sq) / (2 * a), (-b - sq) / (2 * a)], axis=-1)
+    x = np.stack([(-b + sq) / (2 * a), (-b - sq) / (2 * a)])
     return np.where(np.abs(x) <= 1.0 + 1e-12, np.clip(x, -1.0, 1.0), np.nan)
 
 
 def _drop_absent(roots):
-    """Roots (u, K) without the columns that are NaN for every target (the order of the rest is kept)."""
-    return roots[:, ~np.all(np.isnan(roots), axis=0)]
+    """Roots (K, u) without the rows that are NaN for every target (the order of the rest is kept)."""
+    return roots[~np.all(np.isnan(roots), axis=1)]
 
 
 def _candidates(k, const, R, H):
-    """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (u, K) in _candidates1's order
-    (NaN where absent) and which of the four the rule chose (free, a tuple of 4 bools)."""
+    """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (K, u), candidates in
+    _candidates1's order (NaN where absent), and which of the four the rule chose (free, 4 bools).
+    Candidates come first and targets last, so that numpy's reductions over candidates run fast."""
     L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable = const[:14]
-    sign = np.array([1.0, -1.0])
+    sign = np.array([1.0, -1.0])[:, None]  # (2, 1): against the targets axis
     if k < 2 and not usable:
         return None, None
     if k == 0:
-        c = _drop_absent(_cubic_roots(cubic[:3], cubic[3] - (R * R + H * H)))[..., :, None]  # (u, <=3, 1)
+        c = _drop_absent(_cubic_roots(cubic[:3], cubic[3] - (R * R + H * H)))[:, None, :]  # (<=3, 1, u)
         s1 = np.sqrt(1.0 - c * c)
         s2, c2 = 2 * s1 * c, 2 * c * c - 1
         s3, c3 = s1 * c2 + c * s2, c * c2 - s1 * s2
         lean = sign * np.arctan2(L2 * s1 + L3 * s2 + L4 * s3, L1 + L2 * c + L3 * c2 + L4 * c3)
-        b = sign * np.arccos(c)  # (u, 3, 2)
-        phi1 = np.arctan2(R, H)[..., None, None] - lean
-        shape = R.shape + (-1,)
+        b = sign * np.arccos(c)  # (<=3, 2, u)
+        phi1 = np.arctan2(R, H) - lean
+        shape = (-1,) + R.shape
         q2 = _wrap_joint(s * (phi1 - math.pi / 2) - off[1], 1, lo, hi).reshape(shape)
         bent = {}  # joints 3-5 share the bend: computed once per distinct (offset, limit centre)
         for j in (2, 3, 4):
@@ -293,15 +294,15 @@ def _candidates(k, const, R, H):
         q3, q4, q5 = (bent[off[j], lo[j] + hi[j]] for j in (2, 3, 4))
         return (q2, q3, q4, q5), (True, True, True, True)
     parts = []
+    shape = (-1,) + R.shape
     if k == 1:
         for q2, phi1 in zip(pins, shoulder):
             vr, vh = R - L1 * math.sin(phi1), H - L1 * math.cos(phi1)
-            c = _drop_absent(_quadratic_roots(quad[0], quad[1], quad[2] - (vr * vr + vh * vh)))[..., :, None]
+            c = _drop_absent(_quadratic_roots(quad[0], quad[1], quad[2] - (vr * vr + vh * vh)))[:, None, :]
             s1 = np.sqrt(1.0 - c * c)
             lean = sign * np.arctan2(L3 * s1 + L4 * 2 * s1 * c, L2 + L3 * c + L4 * (2 * c * c - 1))
-            b = sign * np.arccos(c)
-            phi2 = np.arctan2(vr, vh)[..., None, None] - lean
-            shape = R.shape + (-1,)
+            b = sign * np.arccos(c)  # (<=2, 2, u)
+            phi2 = np.arctan2(vr, vh) - lean
             q4 = _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape)
             same = (off[4], lo[4] + hi[4]) == (off[3], lo[3] + hi[3])  # wrist and pointer share the bend
             q5 = q4 if same else _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)
@@ -313,22 +314,22 @@ def _candidates(k, const, R, H):
             vr, vh = R - er, H - eh
             if L3 * L4 > 0:
                 c = (vr * vr + vh * vh - L3 * L3 - L4 * L4) / (2 * L3 * L4)
-                c = np.where(np.abs(c) <= 1.0, c, np.nan)[..., None]
+                c = np.where(np.abs(c) <= 1.0, c, np.nan)
             else:
-                c = np.full(R.shape + (1,), np.nan)
-            eps = sign * np.arccos(c)  # (u, 2)
-            phi3 = np.arctan2(vr, vh)[..., None] - np.arctan2(L4 * np.sin(eps), L3 + L4 * np.cos(eps))
+                c = np.full(R.shape, np.nan)
+            eps = sign * np.arccos(c)  # (2, u)
+            phi3 = np.arctan2(vr, vh) - np.arctan2(L4 * np.sin(eps), L3 + L4 * np.cos(eps))
             parts.append((np.full(eps.shape, q2), np.full(eps.shape, q3),
                           _wrap_joint(s * (phi3 - phi2) - off[3], 3, lo, hi), _wrap_joint(s * eps - off[4], 4, lo, hi)))
         free = (False, False, True, True)
     cols = []
     for j in range(4):  # keep arrays shared between joints shared (they are checked once)
         shared = j > 0 and all(p[j] is p[j - 1] for p in parts)
-        cols.append(cols[-1] if shared else np.concatenate([p[j] for p in parts], axis=-1))
+        cols.append(cols[-1] if shared else np.concatenate([p[j] for p in parts], axis=0))
     return tuple(cols), free
 
 
-CHUNK = 4096  # targets per vectorized pass (arrays that fit in the CPU cache run faster)
+CHUNK = 16384  # targets per vectorized pass: large enough that numpy's per-call cost stays small
 
 
 def relaxed_many(pa: cf.PlanarArm, targets, seeds=None):
@@ -365,8 +366,8 @@ def _relaxed_many(pa, targets, seeds):
         for k in range(3):
             if tu.size == 0:
                 return q, sigma, family, kept
-            joints, free = _candidates(k, const, R[tu, bu], H[tu, bu])  # 4 x (u, K)
-            if joints is None or joints[0].shape[-1] == 0:  # no link lengths for it, or no root for any target
+            joints, free = _candidates(k, const, R[tu, bu], H[tu, bu])  # 4 x (K, u)
+            if joints is None or joints[0].shape[0] == 0:  # no link lengths for it, or no root for any target
                 continue
             inl, seen = None, set()
             for j, qj in enumerate(joints, start=1):
@@ -384,36 +385,40 @@ def _relaxed_many(pa, targets, seeds):
                         score = m if score is None else np.minimum(score, m)
             else:
                 sd = seeds[tu]
-                score = -cf._wrap(q1[tu, bu] - sd[:, 0])[:, None] ** 2
+                score = -cf._wrap(q1[tu, bu] - sd[:, 0]) ** 2
                 for j, qj in enumerate(joints, start=1):
-                    score = score - cf._wrap(qj - sd[:, j, None]) ** 2
-            kk = joints[0].shape[-1]
+                    score = score - cf._wrap(qj - sd[:, j]) ** 2
+            kk = joints[0].shape[0]
+            # The targets still open (tt) and, for each pair, its target's place among them (inv).
+            tt, inv = np.unique(tu, return_inverse=True)
+            m = tt.size
             # Candidates first (branch, then family order), targets last: numpy reduces fast across rows.
-            dense = np.full((2, kk, n), -np.inf)
-            dense[bu, :, tu] = np.where(inl, score, -np.inf)
-            dense = dense.reshape(2 * kk, n)
+            dense = np.full((2, kk, m), -np.inf)
+            dense[bu, :, inv] = np.where(inl, score, -np.inf).T
+            dense = dense.reshape(2 * kk, m)
             top = dense.max(axis=0)
             found = np.isfinite(top)
             # The first candidate within TIE of the best: mirror-image postures (base facing / away with the
             # joints negated) score the same up to rounding, and the first (facing) must win in both paths.
             thr = top - TIE
-            first = np.zeros(n, dtype=int)
+            first = np.zeros(m, dtype=int)
             for c in range(2 * kk - 1, 0, -1):
                 first = np.where(dense[c] >= thr, c, first)
             first = np.where(dense[0] >= thr, 0, first)
-            rows = np.flatnonzero(found)
-            best = first[rows]
+            local = np.flatnonzero(found)
+            rows = tt[local]
+            best = first[local]
             br, kj = best // kk, best % kk
-            pos = np.full((n, 2), -1)
-            pos[tu, bu] = np.arange(tu.size)
-            u = pos[rows, br]
+            pos = np.full((m, 2), -1)
+            pos[inv, bu] = np.arange(tu.size)
+            u = pos[local, br]
             q[rows, 0] = q1[rows, br]
             for j, qj in enumerate(joints, start=1):
-                q[rows, j] = qj[u, kj]
+                q[rows, j] = qj[kj, u]
             sigma[rows] = np.where(br == 0, 1.0, -1.0)
             family[rows] = k
             kept[rows] = margin
-            keep = ~found[tu]
+            keep = ~found[inv]
             tu, bu = tu[keep], bu[keep]
     return q, sigma, family, kept
 

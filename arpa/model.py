@@ -84,8 +84,13 @@ class ArmModel:
     def within_limits(self, q, tol: float = 1e-12) -> np.ndarray:
         """True where every joint of q (..., 5) lies inside its limits (with a tolerance in radians)."""
         q = np.asarray(q, dtype=float)
-        lo, hi = self.joint_limits[:, 0], self.joint_limits[:, 1]
-        return np.all((q >= lo - tol) & (q <= hi + tol), axis=-1)
+        lo, hi = self.joint_limits[:, 0] - tol, self.joint_limits[:, 1] + tol
+        if q.ndim == 0 or q.shape[-1] != len(lo):
+            raise ValueError(f"q must have {len(lo)} joint angles (radians) in its last axis, got shape {q.shape}")
+        ok = (q[..., 0] >= lo[0]) & (q[..., 0] <= hi[0])
+        for j in range(1, q.shape[-1]):  # joint by joint: numpy is slow at reducing a short last axis
+            ok &= (q[..., j] >= lo[j]) & (q[..., j] <= hi[j])
+        return ok
 
 
 def available_arms() -> list[str]:
