@@ -38,28 +38,31 @@ def pointer_pitch_from_frames(frames):
 
 
 def _residual_and_jacobian(arm, q, target, pitch, has_pitch):
-    """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5)."""
+    """Residual (M, 4) = [tip - target, w (pitch - target pitch)] and its Jacobian (M, 4, 5); without a pitch
+    task (M, 3) and (M, 3, 5)."""
     frames = joint_frames_checked(arm, q)  # q is clipped to the limits by refine: finite, shape (M, 5)
     J6 = jacobian(arm, q, frames=frames)
     tip = frames[:, -1, :3, 3]
+    if not has_pitch:
+        return tip - target, J6[:, :3]
     res = np.zeros((q.shape[0], 4))
     res[:, :3] = tip - target
     J = np.zeros((q.shape[0], 4, 5))
     J[:, :3] = J6[:, :3]
-    if has_pitch:
-        t = frames[:, -1, :3, 0]
-        x1 = frames[:, 0, :3, 0]
-        side = np.where(np.sum(x1[:, :2] * tip[:, :2], axis=-1) >= 0.0, 1.0, -1.0)
-        o = side[:, None] * x1
-        tz, th = t[:, 2], np.sum(t * o, axis=-1)
-        dt = np.cross(np.swapaxes(J6[:, 3:], 1, 2), t[:, None, :])  # (M, 5, 3): omega_i x t
-        dtz = dt[:, :, 2]
-        dth = np.sum(dt * o[:, None, :], axis=-1)
-        norm = np.maximum(tz * tz + th * th, 1e-300)
-        err = np.arctan2(tz, th) - pitch
-        err = (err + np.pi) % (2 * np.pi) - np.pi
-        res[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch), 0.0, err)
-        J[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch)[:, None], 0.0, (th[:, None] * dtz - tz[:, None] * dth) / norm[:, None])
+    # The pitch row: d(pitch)/dq from omega_i x t (t the tool x axis) against the outward horizontal.
+    t = frames[:, -1, :3, 0]
+    x1 = frames[:, 0, :3, 0]
+    side = np.where(np.sum(x1[:, :2] * tip[:, :2], axis=-1) >= 0.0, 1.0, -1.0)
+    o = side[:, None] * x1
+    tz, th = t[:, 2], np.sum(t * o, axis=-1)
+    dt = np.cross(np.swapaxes(J6[:, 3:], 1, 2), t[:, None, :])  # (M, 5, 3): omega_i x t
+    dtz = dt[:, :, 2]
+    dth = np.sum(dt * o[:, None, :], axis=-1)
+    norm = np.maximum(tz * tz + th * th, 1e-300)
+    err = np.arctan2(tz, th) - pitch
+    err = (err + np.pi) % (2 * np.pi) - np.pi
+    res[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch), 0.0, err)
+    J[:, 3] = PITCH_WEIGHT * np.where(np.isnan(pitch)[:, None], 0.0, (th[:, None] * dtz - tz[:, None] * dth) / norm[:, None])
     return res, J
 
 
