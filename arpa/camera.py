@@ -11,6 +11,8 @@ matrix in pixels when known (None otherwise).
 
 from __future__ import annotations
 
+import math
+
 import time
 from pathlib import Path
 
@@ -143,14 +145,20 @@ class TwinCamera(FrameSource):
     """The simulated camera of a twin (``arpa.sim.Twin``): each ``read()`` renders the current scene.
 
     ``noise`` adds Gaussian sensor noise (standard deviation in grey levels, seeded) so that averaging
-    frames means something. ``close()`` does not close the twin, whose owner closes it.
+    frames means something. ``frame_period_s`` is the time a real webcam takes per frame (1/30 s at 30 fps):
+    each ``read()`` advances the twin's simulated clock by it, so cycle times count the looking as well as
+    the moving (a twin on the wall clock, ``realtime=True``, pays the render's own time instead).
+    ``close()`` does not close the twin, whose owner closes it.
     """
 
-    def __init__(self, twin, noise: float = 0.0, seed: int = 0):
+    def __init__(self, twin, noise: float = 0.0, seed: int = 0, frame_period_s: float = 1 / 30):
         if not noise >= 0:
             raise ValueError(f"noise must be >= 0 grey levels, got {noise}")
+        if not (math.isfinite(frame_period_s) and frame_period_s >= 0):
+            raise ValueError(f"frame_period_s must be >= 0 seconds, got {frame_period_s}")
         self.twin = twin
         self.noise = float(noise)
+        self.frame_period_s = float(frame_period_s)
         self.K = np.asarray(twin.camera.K, float)
         self._rng = np.random.default_rng(seed)
         self._closed = False
@@ -158,6 +166,8 @@ class TwinCamera(FrameSource):
     def read(self) -> np.ndarray:
         if self._closed:
             raise CameraError("this TwinCamera is closed")
+        if self.frame_period_s > 0 and not self.twin.realtime:
+            self.twin.step(self.frame_period_s)  # waiting for the next frame, as a webcam does
         frame = check_image(self.twin.camera.render())
         if self.noise > 0:
             noisy = frame + self._rng.normal(0.0, self.noise, frame.shape)

@@ -66,6 +66,23 @@ def test_twin_camera_renders_the_twin():
         TwinCamera(twin, noise=-1)
 
 
+def test_twin_camera_frames_take_the_time_a_webcam_takes():
+    from arpa.sim import Twin
+
+    with Twin() as twin:
+        t0 = twin.now()
+        cam = TwinCamera(twin)  # 30 frames per second
+        for _ in range(3):
+            cam.read()
+        assert twin.now() - t0 == pytest.approx(0.1, abs=0.0015)  # the twin's clock counts whole milliseconds
+        t1 = twin.now()
+        TwinCamera(twin, frame_period_s=0.0).read()
+        assert twin.now() == t1
+        for bad in (-0.01, float("nan")):
+            with pytest.raises(ValueError, match="frame_period_s"):
+                TwinCamera(twin, frame_period_s=bad)
+
+
 class FakeCapture:
     """A V4L-like device: frames are numbered; up to 4 old ones wait in the queue and grab() only blocks
     (like the driver) when the queue is empty."""
