@@ -26,8 +26,16 @@ test: setup system-packages test-package test-notebooks
 test-package: setup
 	ARPA_RUNNING_AS_TEST=1 $(VENV)/bin/pytest tests
 
+# Lesson 01 runs the real firmware in simavr: without the AVR tools it is skipped, with the reason, as the
+# firmware tests are (run as root, `make test` installs them; see scripts/install_system_packages.sh).
 test-notebooks: setup
-	ARPA_RUNNING_AS_TEST=1 $(VENV)/bin/pytest --nbmake --nbmake-timeout=$(NOTEBOOK_CELL_TIMEOUT) notebooks
+	@missing="$$($(PY) -c 'from arpa.firmware import missing_tools; print(", ".join(missing_tools()))')"; \
+	skip=""; \
+	if [ -n "$$missing" ]; then \
+		echo "SKIPPED notebooks/01_servo_control.ipynb: it needs $$missing (sudo bash scripts/install_system_packages.sh)"; \
+		skip="--deselect notebooks/01_servo_control.ipynb::01_servo_control.ipynb"; \
+	fi; \
+	ARPA_RUNNING_AS_TEST=1 $(VENV)/bin/pytest --nbmake --nbmake-timeout=$(NOTEBOOK_CELL_TIMEOUT) notebooks $$skip
 
 urdf: setup
 	$(PY) -m arpa urdf
