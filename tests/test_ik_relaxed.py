@@ -181,3 +181,34 @@ def test_numerical_method_reads_steepest_as_down_first():
 def test_main_runs(capsys):
     ik_relaxed.main()
     assert "relaxed" in capsys.readouterr().out
+
+
+def test_other_geometries_offsets_wide_limits_and_no_tool_length():
+    """The rule on arms unlike the 2018 one: a bent wrist at rest with wider limits (joints no longer share
+    one bend array), and a zero-length tool (the cubic degenerates: only the exact search is left)."""
+    import dataclasses
+
+    base = load_arm("arpa2018")
+    bent = dataclasses.replace(base, theta_offset=base.theta_offset + np.radians([0, 0, 0, 10, -5, 0]),
+                               joint_limits=np.radians([[-90, 90], [-60, 60], [-120, 120], [-100, 80], [-90, 90]]))
+    no_tool = dataclasses.replace(base, a=np.concatenate([base.a[:5], [0.0]]))
+    for arm in (bent, no_tool):
+        pa = ik_closed_form.planar_arm(arm)
+        targets = joint_space_targets(arm, 400, 12)
+        q, sigma, family, margin = ik_relaxed.relaxed_many(pa, targets)
+        found = family >= 0
+        if arm is no_tool:
+            assert not found.any()
+        else:
+            assert found.mean() > 0.9
+            assert np.max(np.linalg.norm(tip_position(arm, q[found]) - targets[found], axis=1)) < 1e-12
+            assert arm.within_limits(q[found]).all()
+            b = bends(arm, q[family == 0])
+            np.testing.assert_allclose(b - b[:, :1], 0.0, atol=1e-12)
+        for k, t in enumerate(targets[:100]):
+            one = ik_relaxed.relaxed_one(pa, *t.tolist())
+            assert (one is None) == (family[k] < 0)
+            if one is not None:
+                np.testing.assert_allclose(one[0], q[k], atol=1e-12)
+        qs, ok = ik.solve_many(arm, targets[:100])
+        assert ok.all() and np.max(np.linalg.norm(tip_position(arm, qs) - targets[:100], axis=1)) < 1e-9
