@@ -209,14 +209,19 @@ def solve(arm: ArmModel, target_xyz, pitch=None, q_seed=None, method="auto", *, 
     return _solve_numerical(arm, target, pitch, seed)
 
 
+def _within_limits1(pa, q) -> bool:
+    """ArmModel.within_limits for one q (5 floats), without numpy (the scalar paths' final check)."""
+    lo, hi = pa.scalar[7], pa.scalar[8]
+    return (lo[0] - 1e-12 <= q[0] <= hi[0] + 1e-12 and lo[1] - 1e-12 <= q[1] <= hi[1] + 1e-12
+            and lo[2] - 1e-12 <= q[2] <= hi[2] + 1e-12 and lo[3] - 1e-12 <= q[3] <= hi[3] + 1e-12
+            and lo[4] - 1e-12 <= q[4] <= hi[4] + 1e-12)
+
+
 def _relaxed_result(pa, hit, target):
     """IKResult of a relaxed posture (rx.relaxed_one's answer), checked like every closed-form answer."""
     q, sigma = hit[:2]
     error = math.dist(cf.tip_position1(pa, q), target)
-    lo, hi = pa.scalar[7], pa.scalar[8]
-    ok = error <= TOL and (lo[0] - 1e-12 <= q[0] <= hi[0] + 1e-12 and lo[1] - 1e-12 <= q[1] <= hi[1] + 1e-12
-                           and lo[2] - 1e-12 <= q[2] <= hi[2] + 1e-12 and lo[3] - 1e-12 <= q[3] <= hi[3] + 1e-12
-                           and lo[4] - 1e-12 <= q[4] <= hi[4] + 1e-12)
+    ok = error <= TOL and _within_limits1(pa, q)
     pitch, hand = rx.pitches1(pa, q, sigma)
     return IKResult(ok=ok, q=np.array(q), error=error, reason="" if ok else f"numerical failure: error {error:.1e} m",
                     pitch=pitch, hand_pitch=hand, method="closed_form")
@@ -248,8 +253,7 @@ def _solve_closed_form(arm, pa, target, pitch, seed, hand_pitch):
     if one is not None and one[0] is not None and (pitch is not None or one[2] >= cf.COMFORT_HAND_RANGE + cf.TIE):
         q, hand, _ = one
         error = math.dist(cf.tip_position1(pa, q), (x, y, z))
-        inside = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, pa.scalar[7], pa.scalar[8]))
-        ok = error <= TOL and inside
+        ok = error <= TOL and _within_limits1(pa, q)
         reason = "" if ok else f"numerical failure: error {error:.1e} m"
         return IKResult(ok=ok, q=np.array(q), error=error, reason=reason, pitch=cf.DOWN if pitch is None else pitch,
                         hand_pitch=hand, method="closed_form")
@@ -371,8 +375,13 @@ def solve_many(arm: ArmModel, targets, pitch=None, method="auto"):
     else:
         q, ok = _closed_form_many(pa, pts, None if isinstance(pitch, str) else pitch)
     # The planar model's FK is the D-H chain's (tests check it to 1e-14 m); it is cheaper to evaluate.
+    return _verified(arm, q, ok, pts, lambda qs: cf.tip_positions(pa, qs))
+
+
+def _verified(arm, q, ok, pts, tips):
+    """q with NaN rows and ok False wherever a row is outside the limits or its tip (tips(q)) misses by > TOL."""
     good = ok & arm.within_limits(q)  # NaN rows compare False
-    d = cf.tip_positions(pa, q[good]) - pts[good]
+    d = tips(q[good]) - pts[good]
     good[good] &= d[:, 0] ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2 <= TOL * TOL
     q[~good] = np.nan
     return q, good
@@ -403,10 +412,7 @@ def _numerical_many(arm, pts, pitch):
         return q, ok
     q, _, ok = nm.solve_batch(arm, pts, pitch)
     q = q.copy()
-    good = ok & arm.within_limits(np.nan_to_num(q, nan=1e9))
-    good[good] &= np.linalg.norm(tip_position(arm, q[good]) - pts[good], axis=1) <= TOL
-    q[~good] = np.nan
-    return q, good
+    return _verified(arm, q, ok, pts, lambda qs: tip_position(arm, qs))
 
 
 def main():

@@ -115,8 +115,7 @@ def _quadratic_roots1(a, b, c):
 
 def _bend1(value, j, s, off, ctr):
     """Joint j (0-based) from a physical angle (rad): q = s * value - offset, wrapped around the limit centre."""
-    q = s * value - off[j]
-    return q - cf.TWO_PI * math.floor((q - ctr[j] + math.pi) / cf.TWO_PI)
+    return cf._wrap1(s * value - off[j], ctr[j])
 
 
 def _candidates1(k, const, R, H):
@@ -229,10 +228,6 @@ def pitches1(pa: cf.PlanarArm, q, sigma):
 # --- Many targets, numpy ------------------------------------------------------------------------------------
 
 
-def _wrap_joint(q, k, lo, hi):
-    return q - cf.TWO_PI * np.floor((q - 0.5 * (lo[k] + hi[k]) + math.pi) / cf.TWO_PI)
-
-
 def _cubic_roots(coef, d):
     """_cubic_roots1 for constant a, b, c and d (u,): roots (3, u), NaN where absent or outside [-1, 1]."""
     a = coef[0]
@@ -272,7 +267,7 @@ def _candidates(k, const, R, H):
     """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (K, u), candidates in
     _candidates1's order (NaN where absent), and which of the four the rule chose (free, 4 bools).
     Candidates come first and targets last, so that numpy's reductions over candidates run fast."""
-    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable = const[:14]
+    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable, ctr = const[:15]
     sign = np.array([1.0, -1.0])[:, None]  # (2, 1): against the targets axis
     if k < 2 and not usable:
         return None, None
@@ -285,12 +280,12 @@ def _candidates(k, const, R, H):
         b = sign * np.arccos(c)  # (<=3, 2, u)
         phi1 = np.arctan2(R, H) - lean
         shape = (-1,) + R.shape
-        q2 = _wrap_joint(s * (phi1 - math.pi / 2) - off[1], 1, lo, hi).reshape(shape)
+        q2 = cf._wrap(s * (phi1 - math.pi / 2) - off[1], ctr[1]).reshape(shape)
         bent = {}  # joints 3-5 share the bend: computed once per distinct (offset, limit centre)
         for j in (2, 3, 4):
             key = (off[j], lo[j] + hi[j])
             if key not in bent:
-                bent[key] = _wrap_joint(s * b - off[j], j, lo, hi).reshape(shape)
+                bent[key] = cf._wrap(s * b - off[j], ctr[j]).reshape(shape)
         q3, q4, q5 = (bent[off[j], lo[j] + hi[j]] for j in (2, 3, 4))
         return (q2, q3, q4, q5), (True, True, True, True)
     parts = []
@@ -303,11 +298,11 @@ def _candidates(k, const, R, H):
             lean = sign * np.arctan2(L3 * s1 + L4 * 2 * s1 * c, L2 + L3 * c + L4 * (2 * c * c - 1))
             b = sign * np.arccos(c)  # (<=2, 2, u)
             phi2 = np.arctan2(vr, vh) - lean
-            q4 = _wrap_joint(s * b - off[3], 3, lo, hi).reshape(shape)
+            q4 = cf._wrap(s * b - off[3], ctr[3]).reshape(shape)
             same = (off[4], lo[4] + hi[4]) == (off[3], lo[3] + hi[3])  # wrist and pointer share the bend
-            q5 = q4 if same else _wrap_joint(s * b - off[4], 4, lo, hi).reshape(shape)
+            q5 = q4 if same else cf._wrap(s * b - off[4], ctr[4]).reshape(shape)
             parts.append((np.full(b.shape, q2).reshape(shape),
-                          _wrap_joint(s * (phi2 - phi1) - off[2], 2, lo, hi).reshape(shape), q4, q5))
+                          cf._wrap(s * (phi2 - phi1) - off[2], ctr[2]).reshape(shape), q4, q5))
         free = (False, True, True, True)
     else:
         for q2, q3, phi2, er, eh in corners:
@@ -320,7 +315,7 @@ def _candidates(k, const, R, H):
             eps = sign * np.arccos(c)  # (2, u)
             phi3 = np.arctan2(vr, vh) - np.arctan2(L4 * np.sin(eps), L3 + L4 * np.cos(eps))
             parts.append((np.full(eps.shape, q2), np.full(eps.shape, q3),
-                          _wrap_joint(s * (phi3 - phi2) - off[3], 3, lo, hi), _wrap_joint(s * eps - off[4], 4, lo, hi)))
+                          cf._wrap(s * (phi3 - phi2) - off[3], ctr[3]), cf._wrap(s * eps - off[4], ctr[4])))
         free = (False, False, True, True)
     cols = []
     for j in range(4):  # keep arrays shared between joints shared (they are checked once)
