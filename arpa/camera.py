@@ -12,7 +12,6 @@ matrix in pixels when known (None otherwise).
 from __future__ import annotations
 
 import math
-
 import time
 from pathlib import Path
 

@@ -764,8 +764,7 @@ def _branches1(c, x, y, z, yaw_default):
     H = z - height
     out = []
     for psi, r, sigma in ((az - shift, radius, 1.0), (az - math.pi + shift, -radius, -1.0)):
-        q1 = psi - off0
-        q1 -= TWO_PI * math.floor((q1 - ctr + math.pi) / TWO_PI)
+        q1 = _wrap1(psi - off0, ctr)
         # A branch with the yaw beyond its limit has no solution. (_usable_branches keeps the one closer to its
         # limit when neither is usable, for the reason message; it has no feasible interval either.)
         if lo - q1 <= _ANGLE_TOL and q1 - hi <= _ANGLE_TOL:
