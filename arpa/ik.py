@@ -14,9 +14,9 @@ The rules that choose them:
 * ``pitch=None`` (the default): the **relaxed** posture (``arpa.ik_relaxed``): elbow, wrist and pointer bend
   by the same angle, the shoulder aims the curl, every joint at least 1 deg inside its limits (if the
   shoulder cannot, it is pinned 1 deg inside its limit and the rest relax; then the elbow too; then the
-  same with 0.25 deg of room). It is one
-  closed-form evaluation, a few microseconds, and a posture a person would call natural. Where no such
-  posture exists (rare: the edge of the workspace), the steepest rule below decides.
+  same with 0.25 deg of room). It is one closed-form evaluation, a few microseconds, and a posture a
+  person would call natural. Where no such posture exists (rare: the edge of the workspace), the
+  steepest rule below decides.
 * ``pitch=STEEPEST`` ("steepest"): straight down (-pi/2) when that leaves the joints at least ~1 deg inside
   their limits, else the steepest such pitch (0.5 deg resolution), else the feasible pitch with the most
   room (``arpa.ik_closed_form``). The table controller uses it: a vertical pointer hits the same spot
@@ -204,8 +204,8 @@ def solve(arm: ArmModel, target_xyz, pitch=None, q_seed=None, method="auto", *, 
             if hit is not None:
                 return _relaxed_result(pa, hit, (x, y, z))
         # No relaxed posture: the exact search of the steepest rule (which also knows why a target fails).
-        return _solve_closed_form(arm, pa, target, None if isinstance(pitch, str) or pitch is None else pitch,
-                                  seed, hand_pitch)
+        angle = pitch if isinstance(pitch, float) else None  # None here: the steepest rule
+        return _solve_closed_form(arm, pa, target, angle, seed, hand_pitch)
     return _solve_numerical(arm, target, pitch, seed)
 
 

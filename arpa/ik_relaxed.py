@@ -34,6 +34,7 @@ Units: metres and radians.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,7 +47,29 @@ _TOL = 1e-12  # rad: a pinned joint sits exactly at the margin; count it as insi
 _CACHE: dict[tuple, tuple] = {}
 
 
-def _constants(pa: cf.PlanarArm, margin: float) -> tuple:
+class _Constants(NamedTuple):
+    """What the families need of one arm at one margin, as Python floats (radians, metres)."""
+
+    L1: float
+    L2: float
+    L3: float
+    L4: float
+    s: float  # sign of the pitch axes
+    off: tuple  # D-H theta offsets of joints 1..5
+    lo: tuple  # joint limits
+    hi: tuple
+    cubic: tuple  # relaxed family: a c^3 + b c^2 + c' c + d0 - d^2 = 0 in c = cos(beta)
+    quad: tuple  # shoulder-pinned family: a c^2 + b c + c0 - |V|^2 = 0
+    pins: tuple  # the two pinned shoulder angles
+    shoulder: tuple  # their in-plane angles phi1
+    corners: tuple  # (q2, q3, phi2, wrist r, wrist h) of the four shoulder-and-elbow pins
+    usable: bool  # the cubic and the quadratic need every link
+    ctr: tuple  # limit centres (where angles are wrapped around)
+    lo_m: tuple  # the limits narrowed by the margin (less _TOL)
+    hi_m: tuple
+
+
+def _constants(pa: cf.PlanarArm, margin: float) -> _Constants:
     """Coefficients of the families for this arm and margin (rad), as Python floats (cached per PlanarArm)."""
     hit = _CACHE.get((id(pa), margin))
     if hit is not None and hit[0] is pa:
@@ -71,7 +94,8 @@ def _constants(pa: cf.PlanarArm, margin: float) -> tuple:
     ctr = tuple(0.5 * (a + b) for a, b in zip(lo, hi))
     lo_m = tuple(v + margin - _TOL for v in lo)
     hi_m = tuple(v - margin + _TOL for v in hi)
-    const = (L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, tuple(corners), usable, ctr, lo_m, hi_m)
+    const = _Constants(L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, tuple(corners), usable, ctr,
+                       lo_m, hi_m)
     if len(_CACHE) > 64:
         _CACHE.clear()
     _CACHE[(id(pa), margin)] = (pa, const)
@@ -267,7 +291,7 @@ def _candidates(k, const, R, H):
     """Family k for in-plane targets R, H (u,): joints q2..q5 as four arrays (K, u), candidates in
     _candidates1's order (NaN where absent), and which of the four the rule chose (free, 4 bools).
     Candidates come first and targets last, so that numpy's reductions over candidates run fast."""
-    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable, ctr = const[:15]
+    L1, L2, L3, L4, s, off, lo, hi, cubic, quad, pins, shoulder, corners, usable, ctr, _, _ = const
     sign = np.array([1.0, -1.0])[:, None]  # (2, 1): against the targets axis
     if k < 2 and not usable:
         return None, None
@@ -357,7 +381,7 @@ def _relaxed_many(pa, targets, seeds):
     tu, bu = np.nonzero(usable)
     for margin in MARGINS:
         const = _constants(pa, margin)
-        lo_m, hi_m = const[15], const[16]
+        lo_m, hi_m = const.lo_m, const.hi_m
         for k in range(3):
             if tu.size == 0:
                 return q, sigma, family, kept

@@ -75,7 +75,7 @@ def test_the_cubic_gives_the_bend_a_direct_root_search_finds():
     pa = ik_closed_form.planar_arm(arm)
     L1, L2, L3, L4 = pa.lengths
     reach = lambda beta: abs(L1 + L2 * np.exp(1j * beta) + L3 * np.exp(2j * beta) + L4 * np.exp(3j * beta))  # noqa: E731
-    cubic = ik_relaxed._constants(pa, ik_relaxed.MARGINS[0])[8]
+    cubic = ik_relaxed._constants(pa, ik_relaxed.MARGINS[0]).cubic
     for d in np.linspace(0.10, 0.26, 17):
         roots = ik_relaxed._cubic_roots1(cubic[0], cubic[1], cubic[2], cubic[3] - d * d)
         assert len(roots) == 1  # |z| falls monotonically with the bend for these lengths
