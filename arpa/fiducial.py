@@ -1,8 +1,10 @@
 """The pointer's fiducial: a green ball on a short stalk fixed to the pointer, and finding it in an image.
 
 The ball's centre sits at ``FIDUCIAL_OFFSET`` in the tool frame (x along the pointer, z the last pitch axis,
-metres): 5 mm back from the tip and 60 mm to the side, so that a camera above the table still sees it when
-the pointer points straight down at a marker (the tip itself is then hidden under the pointer's servo).
+metres): 5 mm back from the tip and 60 mm along the pitch axes, i.e. beside the arm's vertical plane. There a
+camera above the table sees it wherever the arm reaches (on a stalk in the arm's plane, +-y, the arm hides it
+over a quarter of the table), and the tip-to-ball vector lies along the pitch axes, so the pitch joints do
+not turn it: the ball is off by what the tip is off, plus 60 mm times the base's angle error.
 On a real arm: a 12 mm green bead on a stiff wire glued to the pointer, its offset measured with a ruler.
 
 ``detect_fiducial(image, expected_radius_px)`` thresholds the ball's hue (OpenCV HSV) and returns the
@@ -22,7 +24,7 @@ from arpa.camera import check_image
 from arpa.kinematics import forward
 from arpa.model import ArmModel
 
-FIDUCIAL_OFFSET = (-0.005, -0.06, 0.0)  # metres, tool frame
+FIDUCIAL_OFFSET = (-0.005, 0.0, 0.06)  # metres, tool frame
 FIDUCIAL_RADIUS = 0.006  # metres
 FIDUCIAL_RGB = (0.1, 0.8, 0.2)  # green: neither the red marker, the grey table nor the dark servos
 FIDUCIAL_HSV = ((45, 120, 80), (75, 255, 255))  # OpenCV HSV bounds of the ball's colour
