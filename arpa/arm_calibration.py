@@ -9,14 +9,17 @@ lesson 06). ``fit_joint_errors`` finds the 5 offsets and 5 scales that best expl
 (``scipy.optimize.least_squares``), with each one's 1-sigma uncertainty from the fit's covariance
 sigma^2 (J^T J)^-1, sigma^2 the residual variance. A servo's deadband under a load that always pulls the
 same way shifts the shaft by a constant half-band, which the fit cannot tell from a centre offset: the
-offset found is the effective one, which is what touching needs.
+offset found is the effective one, which is what touching needs. Each pose is approached from above and
+from below on every joint (``measure_pose``), and the shaft stops short by the joint's play p on the side
+it came from (gear backlash, and the deadband where no load pulls): shaft - came * p, came = +1 after a
+move up, -1 after a move down. The two sightings differ by 2 p seen through the pose, so the fit finds the
+5 plays too; the planner adds them in the direction of each move (``arpa.sag``).
 
 Poses (``calibration_poses``): seeded random joint vectors that keep every joint 40 mm above the table
 and the fiducial 30-220 mm high, in view, with no joint over it; from those, greedily the ones that add
 the most information (largest det J^T J of the pixel Jacobian, "D-optimal"): each joint is moved over its
 range, the fiducial spreads over the image and its height varies, so no two unknowns have the same effect
 on the pixels. ``observability`` gives the Jacobian's singular values, with or without the link lengths.
-Each pose is approached from both sides (``measure_pose``) so that backlash cancels.
 
 ``calibrate_arm`` is the procedure: move, let the servos settle, look, fit, check (``ArmCalibrationError``
 when too few poses were seen or the residual is too large), back home.
@@ -63,42 +66,60 @@ class ArmCalibration:
     pixels: np.ndarray
     seconds: float = float("nan")
     skipped: list[int] = field(default_factory=list)
+    play: np.ndarray | None = None  # (n,) rad, with pixels seen from both sides (``measure_pose``)
+    play_sigma: np.ndarray | None = None
 
     def __str__(self) -> str:
-        rows = [f"{'joint':>6} {'offset deg':>16} {'scale':>18}"]
-        for j in range(len(self.offset)):
+        rows = [f"{'joint':>6} {'offset deg':>16} {'scale':>18} {'play deg':>15}"]
+        n = len(self.offset)
+        play = np.full((2, n), np.nan) if self.play is None else np.degrees([self.play, self.play_sigma])
+        for j in range(n):
             rows.append(
                 f"{j:>6} {np.degrees(self.offset[j]):+8.3f} +- {np.degrees(self.offset_sigma[j]):.3f} "
-                f"{self.scale[j]:10.4f} +- {self.scale_sigma[j]:.4f}"
+                f"{self.scale[j]:10.4f} +- {self.scale_sigma[j]:.4f} {play[0][j]:7.3f} +- {play[1][j]:.3f}"
             )
         rows.append(f"RMS residual {self.rms_px:.3f} px over {len(self.q)} poses, {self.seconds:.1f} s")
         return "\n".join(rows)
 
 
-def shaft_angles(model: ArmModel, params, q) -> np.ndarray:
+def shaft_angles(model: ArmModel, params, q, came=0.0) -> np.ndarray:
     """Where the joints (..., n) rad are for commands q (..., n) rad: the servos turn to r = offset +
-    scale * q (params = [offsets (rad), scales]) and, holding the arm's weight tau(r) (``arpa.statics``),
-    sag by tau / k, k each servo's stiffness from the arm file's datasheets."""
-    n = np.shape(q)[-1]
-    r = params[:n] + params[n:] * np.asarray(q, dtype=float)
+    scale * q (params = [offsets (rad), scales, optionally plays (rad)]), sag by tau / k holding the arm's
+    weight tau(r) (``arpa.statics``; k each servo's stiffness from the arm file's datasheets), and stop
+    short by their play on the side they came from: came (..., n) +1 after a move up, -1 down, 0 unknown."""
+    n, params = np.shape(q)[-1], np.asarray(params, dtype=float)
+    r = params[:n] + params[n : 2 * n] * np.asarray(q, dtype=float)
     stiffness = np.array([spec.stiffness_nm_per_rad for spec in servo_specs(model)])
-    return r - gravity_torques(model, r) / stiffness
+    play = params[2 * n : 3 * n] if len(params) > 2 * n else np.zeros(n)
+    return r - gravity_torques(model, r) / stiffness - np.asarray(came, dtype=float) * play
 
 
-def predict_pixels(model: ArmModel, calibration, params, q) -> np.ndarray:
+def predict_pixels(model: ArmModel, calibration, params, q, came=0.0) -> np.ndarray:
     """Pixels (N, 2) where the camera sees the fiducial for commands q (N, n) rad under params."""
-    points = fiducial_position(model, shaft_angles(model, params, q))
+    points = fiducial_position(model, shaft_angles(model, params, q, came))
     return calibration.points_to_pixels(points)
 
 
 def residuals(params, model: ArmModel, calibration, q, pixels) -> np.ndarray:
-    """Predicted minus measured pixels, flattened (2N,): what the least-squares fit drives to zero."""
-    return (predict_pixels(model, calibration, params, q) - pixels).ravel()
+    """Predicted minus measured pixels, flattened: what the least-squares fit drives to zero. pixels (N, 2)
+    for offsets and scales; (N, 2, 2), each pose seen coming down then coming up, for the plays too."""
+    pixels = np.asarray(pixels, dtype=float)
+    if pixels.ndim == 2:
+        return (predict_pixels(model, calibration, params, q) - pixels).ravel()
+    sides = [predict_pixels(model, calibration, params, q, came) for came in (-1.0, 1.0)]
+    return (np.stack(sides, axis=1) - pixels).ravel()
 
 
 def identity_params(n: int) -> np.ndarray:
     """No error: offsets 0, scales 1."""
     return np.r_[np.zeros(n), np.ones(n)]
+
+
+def model_params(model: ArmModel) -> np.ndarray:
+    """What the host believes of its servos: no offset or scale error (the arm file's servo calibration
+    holds them) and the plays its arm calibration measured (none without one)."""
+    play = model.arm_calibration.get("play_deg", [0.0] * model.n_joints)
+    return np.r_[identity_params(model.n_joints), np.radians(play)]
 
 
 def pixel_jacobian(model: ArmModel, calibration, q, step: float = 1e-6) -> np.ndarray:
@@ -187,18 +208,24 @@ def travel_order(model: ArmModel, q) -> np.ndarray:
 
 
 def fit_joint_errors(model: ArmModel, calibration, q, pixels) -> ArmCalibration:
-    """Least-squares offsets and scales from commands q (N, n) rad and fiducial pixels (N, 2)."""
+    """Least-squares offsets and scales from commands q (N, n) rad and fiducial pixels: (N, 2), or
+    (N, 2, 2) seen coming down and coming up, and then each joint's play (>= 0) too."""
     q, pixels = np.asarray(q, float), np.asarray(pixels, float)
-    n = model.n_joints
+    n, sides = model.n_joints, pixels.ndim == 3
     if len(q) * 2 < 2 * n + 2:
         raise ArmCalibrationError(f"{len(q)} poses cannot fix {2 * n} unknowns: measure at least {n + 1}")
-    fit = least_squares(residuals, identity_params(n), args=(model, calibration, q, pixels), x_scale=0.1)
-    dof = max(2 * len(q) - 2 * n, 1)
-    variance = 2 * fit.cost / dof
-    cov = variance * np.linalg.pinv(fit.jac.T @ fit.jac)
-    sigma = np.sqrt(np.diag(cov))
+    start = np.r_[identity_params(n), np.full(n, 0.005)] if sides else identity_params(n)
+    low = np.r_[np.full(2 * n, -np.inf), np.zeros(n)] if sides else -np.inf
+    args = (model, calibration, q, pixels)
+    fit = least_squares(residuals, start, args=args, x_scale=0.1, bounds=(low, np.inf))
+    variance = 2 * fit.cost / max(fit.fun.size - len(start), 1)
+    sigma = np.sqrt(np.diag(variance * np.linalg.pinv(fit.jac.T @ fit.jac)))
     rms = float(np.sqrt(np.mean(fit.fun**2) * 2))
-    return ArmCalibration(fit.x[:n], fit.x[n:], sigma[:n], sigma[n:], rms, q, pixels)
+    mean = pixels.mean(axis=1) if sides else pixels
+    result = ArmCalibration(fit.x[:n], fit.x[n : 2 * n], sigma[:n], sigma[n : 2 * n], rms, q, mean)
+    if sides:
+        result.play, result.play_sigma = fit.x[2 * n :], sigma[2 * n :]
+    return result
 
 
 def calibrated_model(model: ArmModel, result: ArmCalibration, name: str | None = None) -> ArmModel:
@@ -210,16 +237,20 @@ def calibrated_model(model: ArmModel, result: ArmCalibration, name: str | None =
         servos.append(
             replace(s, center_us=float(s.center_us - s.direction * k * offset), us_per_rad=float(k))
         )
-    return replace(model, name=name or model.name, servos=tuple(servos))
+    found = dict(model.arm_calibration)
+    if result.play is not None:
+        found["play_deg"] = [float(v) for v in np.degrees(result.play)]
+    return replace(model, name=name or model.name, servos=tuple(servos), arm_calibration=found)
 
 
 def measure_pose(arm, camera, calibration, q, frames: int = 1, settle_s: float = 0.3):
-    """The fiducial's mean pixel (2,) at command q (rad), or None when the ball was not seen whole.
+    """The fiducial's pixels (2, 2) at command q (rad), seen coming down and coming up, or None when the
+    ball was not seen whole.
 
-    The pose is reached twice, from HYSTERESIS_STEP above and from below on every joint, and the two
-    sightings averaged: a servo's deadband and gear backlash leave the shaft short of the setpoint in the
-    direction it came from, and the two approaches cancel that. Each sighting averages `frames` frames
-    taken settle_s after the move."""
+    The pose is reached twice, from HYSTERESIS_STEP above and from below on every joint: a servo's
+    deadband and gear backlash leave the shaft short of the setpoint on the side it came from, and the
+    two sightings' difference shows by how much. Each sighting averages `frames` frames taken settle_s
+    after the move."""
     q = np.asarray(q, dtype=float)
     radius = expected_radius_px(calibration, fiducial_position(arm.model, q))
     seen = []
@@ -231,7 +262,7 @@ def measure_pose(arm, camera, calibration, q, frames: int = 1, settle_s: float =
         seen += [detect_fiducial(camera.read(), radius) for _ in range(frames)]
     if any(s is None for s in seen):
         return None
-    return np.mean([s.center for s in seen], axis=0)
+    return np.array([s.center for s in seen]).reshape(2, frames, 2).mean(axis=1)
 
 
 def calibrate_arm(

@@ -12,6 +12,8 @@ The section (checked by ``parse_arm_calibration``, which ``arpa.model.parse_arm`
     offset_sigma_deg = [..]          # its 1-sigma uncertainty
     scale = [..]                     # per joint, the scale found (already in us_per_rad)
     scale_sigma = [..]
+    play_deg = [..]                  # per joint, the play found (optional; the planner adds it, arpa.sag)
+    play_sigma_deg = [..]
 
 The copy is written by editing the original's text (comments and layout kept), then read back: a copy
 whose servos are not the fitted ones is refused and removed.
@@ -37,6 +39,7 @@ LISTS = {
     "scale": (0.5, 2.0),
     "scale_sigma": (0.0, 1.0),
 }
+OPTIONAL_LISTS = {"play_deg": (0.0, 10.0), "play_sigma_deg": (0.0, 45.0)}  # older files have none
 NUMBERS = {"rms_px": (0.0, 1000.0), "poses": (1, 10000), "arm_clock_s": (0.0, 1e5)}
 
 
@@ -54,8 +57,10 @@ def parse_arm_calibration(data: dict, n_joints: int, where: str) -> dict:
     out = {"date": table["date"]}
     for key, (lo, hi) in NUMBERS.items():
         out[key] = _checked(table.get(key), lo, hi, f"{w}: '{key}'")
-    for key, (lo, hi) in LISTS.items():
+    for key, (lo, hi) in [*LISTS.items(), *OPTIONAL_LISTS.items()]:
         values = table.get(key)
+        if key in OPTIONAL_LISTS and values is None:
+            continue
         if not (isinstance(values, list) and len(values) == n_joints):
             raise ArmFileError(f"{w}: '{key}' must list {n_joints} numbers, got {values!r}")
         out[key] = [_checked(v, lo, hi, f"{w}: '{key}'") for v in values]
@@ -78,6 +83,8 @@ def section_text(result, now: float | None = None) -> str:
         "scale": result.scale,
         "scale_sigma": result.scale_sigma,
     }
+    if result.play is not None:
+        values.update(play_deg=np.degrees(result.play), play_sigma_deg=np.degrees(result.play_sigma))
     lines = [f"\n[{SECTION}]", f'date = "{date}"', f"rms_px = {result.rms_px:.4f}"]
     lines += [f"poses = {len(result.q)}", f"arm_clock_s = {result.seconds:.2f}"]
     lines += [f"{k} = [{', '.join(f'{float(x):.6f}' for x in v)}]" for k, v in values.items()]

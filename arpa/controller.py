@@ -28,6 +28,7 @@ from arpa.interrupts import as_interrupted
 from arpa.kinematics import tip_position
 from arpa.path_load import has_stall_torques, load_share
 from arpa.ready import ReadySignal
+from arpa.sag import compensated
 from arpa.states import MAX_TRANSITIONS, TRANSITIONS, Event, State, next_state
 from arpa.touch_correction import correct, shifted
 from arpa.touch_plan import cycle_bound_s, lift_off, plan_touch, return_home_waypoints
@@ -80,10 +81,7 @@ class Controller:
             )
         if detector is None:
             from arpa.vision import detect_markers as detector
-        self.arm = arm
-        self.model = arm.model
-        self.camera = camera
-        self.calibration = calibration
+        self.arm, self.model, self.camera, self.calibration = arm, arm.model, camera, calibration
         self.config = (config or ControllerConfig()).check()
         if self.config.home_rule == "torque" and not has_stall_torques(self.model):
             raise ValueError(
@@ -95,8 +93,7 @@ class Controller:
         self.acquisition, self.transition = acquisition, transition
         self.ready_signal = ReadySignal()
         self.state = State.IDLE
-        self.last_frame = None
-        self.last_markers = []
+        self.last_frame, self.last_markers = None, []
         self._t0 = self.arm.now()  # the arm's clock at the start of the cycle
         self._result = CycleResult(ok=False)
         self.last_result = self._result  # the record of the latest cycle, also when a signal ended it
@@ -192,11 +189,11 @@ class Controller:
         cfg, result = self.config, self._result
         xy = self._to_table(self._centre)
         result.detected_px = (float(self._centre[0]), float(self._centre[1]))
-        result.detected_xy = (float(xy[0]), float(xy[1]))
+        result.detected_xy, q_now = (float(xy[0]), float(xy[1])), self.arm.positions()
         plan = plan_touch(
             self.model,
             xy,
-            self.arm.positions(),
+            q_now,
             touch_height=cfg.touch_height,
             approach_height=cfg.approach_height,
             joint_clearance=cfg.joint_clearance,
@@ -204,6 +201,8 @@ class Controller:
         result.plan_ms = (time.perf_counter() - self._plan_clock) * 1000
         if not plan.ok:
             raise Refused(plan.reason)
+        if cfg.expect_sag and has_stall_torques(self.model):
+            plan = compensated(self.model, plan, q_now) or plan  # the servos come to rest on its poses
         self._touch_plan, self._planned_xy = plan, xy
         self._log(f"target {plan.target_xyz.round(4).tolist()} m, pitch {np.degrees(plan.pitch):.0f} deg")
         return Event.PLANNED
@@ -223,25 +222,27 @@ class Controller:
         """Correct the residual above the marker, descend straight onto it, correct again at the touch
         (``_correct``), and record where the tip is (base frame, metres)."""
         planned = self._touch_plan
-        self._correct(planned, planned.q_approach, planned.q_approach)
+        self._correct(planned, planned.q_approach, planned.q_approach, 0)
         for q in self._touch_plan.descent:
             self._move(q)
-        self._correct(planned, planned.q_touch, self._touch_plan.q_touch)
+        self._correct(planned, planned.q_touch, self._touch_plan.q_touch, -1)
         result, q_touch = self._result, self.arm.positions()
         result.touch_s = self.arm.now() - self._t0
         result.q_touch = [float(v) for v in q_touch]
         result.tip_xyz = tuple(float(v) for v in tip_position(self.model, q_touch))
         return Event.ARRIVED
 
-    def _correct(self, planned, q_goal, q_start) -> None:
+    def _correct(self, planned, q_goal, q_start, pose: int) -> None:
         """Visual servoing on the pointer's fiducial from q_start toward its place at q_goal (rad,
-        ``arpa.touch_correction``); the plan's poses shifted by the correction when that is safe. Nothing
+        ``arpa.touch_correction``), the plan's pose number `pose` of [approach, *descent] (how its joints
+        arrived, ``arpa.sag``); the plan's poses shifted by the correction when that is safe. Nothing
         without a camera matrix (heights) or with config.correction_steps = 0; a fiducial not seen leaves
         the plan as it was."""
         cfg = self.config
         if cfg.correction_steps == 0 or getattr(self.calibration, "K", None) is None:
             return
-        settings = (cfg.correction_steps, cfg.correction_tolerance, cfg.expect_sag)
+        came = planned.came[pose] if planned.came else 0.0
+        settings = (cfg.correction_steps, cfg.correction_tolerance, cfg.expect_sag, came)
         fix = correct(self.arm, self.camera, self.calibration, q_goal, q_start, *settings)
         self._result.correction_steps = (self._result.correction_steps or 0) + fix.steps
         plan = shifted(self.model, planned, fix.dq, cfg.joint_clearance)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from arpa.arm_calibration import identity_params, shaft_angles
+from arpa.arm_calibration import model_params, shaft_angles
 from arpa.fiducial import FIDUCIAL_OFFSET, detect_fiducial, expected_radius_px, fiducial_position
 from arpa.kinematics import joint_frames
 from arpa.model import ArmModel
@@ -48,17 +48,19 @@ class Correction:
     error_mm: float
 
 
-def fiducial_error(model: ArmModel, calibration, q, q_goal, image, sag: bool = True) -> np.ndarray | None:
-    """Horizontal error (2,) m: where the model puts the fiducial at q_goal minus where the camera sees it
-    with the arm commanded to q (seen at the height the model gives it there, with the servos' sag unless
-    ``sag`` is False: an exact twin); None when it is not seen whole."""
-    shafts = shaft_angles(model, identity_params(model.n_joints), q) if sag else q
-    expected = fiducial_position(model, shafts)
+def fiducial_error(model: ArmModel, calibration, q, q_goal, image, sag: bool = True, came=0.0):
+    """Horizontal error (2,) m: where the model puts the fiducial commanded to q_goal minus where the camera
+    sees it with the arm commanded to q (seen at the height the model gives it there); both with the servos'
+    sag and play (the joints arrived the ways came, ``arpa.sag``) unless ``sag`` is False (an exact
+    twin). None when it is not seen whole."""
+    both = np.array([q, q_goal], dtype=float)
+    shafts = shaft_angles(model, model_params(model), both, came) if sag else both
+    expected, goal = fiducial_position(model, shafts)
     sighting = detect_fiducial(image, expected_radius_px(calibration, expected))
     if sighting is None:
         return None
     seen = calibration.to_table(np.array([sighting.center]), height=float(expected[2]))[0]
-    return fiducial_position(model, q_goal)[:2] - seen
+    return goal[:2] - seen
 
 
 def servo_step(model: ArmModel, q, error_xy, damping: float = DAMPING, max_step: float = MAX_STEP):
@@ -80,15 +82,16 @@ def correct(
     steps: int = 4,
     tolerance: float = 0.0005,
     sag: bool = True,
+    came=0.0,
 ) -> Correction:
     """Visual servoing (module doc) toward the fiducial's place at q_goal (rad), the arm commanded to
-    q_start (rad, default q_goal) already; a Correction relative to q_goal. sag: see fiducial_error."""
+    q_start (rad, default q_goal) already; a Correction relative to q_goal. sag, came: see fiducial_error."""
     model, q_goal = arm.model, np.asarray(q_goal, dtype=float)
     q, moved, error = np.array(q_goal if q_start is None else q_start, dtype=float), 0, None
     lo, hi = model.joint_limits.T
     while True:
         camera.read()  # one frame's time (1/30 s) for the shafts to settle after the move: not used
-        error = fiducial_error(model, calibration, q, q_goal, camera.read(), sag)
+        error = fiducial_error(model, calibration, q, q_goal, camera.read(), sag, came)
         if error is None or np.linalg.norm(error) < tolerance or moved >= steps:
             break
         q = np.clip(

@@ -47,6 +47,8 @@ class TouchPlan:
     q_touch: np.ndarray | None = None
     pitch: float | None = None
     descent: list[np.ndarray] = field(default_factory=list)  # poses after q_approach, the last = q_touch
+    came: list[np.ndarray] = field(default_factory=list)  # per pose of [q_approach, *descent]: each joint's
+    # direction of arrival (+1 up, -1 down) when the poses are commands that allow for it (arpa.sag)
     notes: list[str] = field(default_factory=list)
 
     @property

@@ -12,6 +12,7 @@ from arpa.controller import ControllerConfig
 from arpa.demo import run_demo
 from arpa.kinematics import tip_position
 from arpa.model import load_arm
+from arpa.sag import commands_for
 from arpa.servo_model import DEFAULT_UNIT, ServoErrors, ServoModel
 
 TARGETS = [(0.12, 0.04), (0.10, -0.06)]
@@ -43,8 +44,9 @@ def test_the_default_unit_misses_by_what_its_errors_make_and_the_exact_twin_does
     arm = load_arm()
     for with_errors, ideal in zip(unit.records, exact.records):
         assert ideal["error_mm"] < 1.0 and with_errors["error_mm"] > 10.0
-        # the same commands (the planner saw the same marker): the unit's shafts are its setpoints, sagged
-        command = np.array(ideal["q_touch"])
+        # the same plan (the planner saw the same marker), its commands raised by the modelled sag
+        # (arpa.sag): the unit's shafts are their setpoints, sagged
+        command = commands_for(arm, np.array(ideal["q_touch"]))
         at_rest = ServoModel(arm, ServoErrors.draw(DEFAULT_UNIT)).reset(command_pulses(arm, command))
         e = ServoErrors.draw(DEFAULT_UNIT)
         play = (e.backlash_rad + e.deadband_us / np.array([s.us_per_rad for s in arm.servos])) / 2
