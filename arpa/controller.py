@@ -202,7 +202,7 @@ class Controller:
         if not plan.ok:
             raise Refused(plan.reason)
         if cfg.expect_sag and has_stall_torques(self.model):
-            plan = compensated(self.model, plan, q_now) or plan  # the servos come to rest on its poses
+            plan = compensated(self.model, plan, q_now)  # the servos come to rest on its poses
         self._touch_plan, self._planned_xy = plan, xy
         self._log(f"target {plan.target_xyz.round(4).tolist()} m, pitch {np.degrees(plan.pitch):.0f} deg")
         return Event.PLANNED
@@ -219,13 +219,15 @@ class Controller:
         return Event.ARRIVED
 
     def _touch(self) -> Event:
-        """Correct the residual above the marker, descend straight onto it, correct again at the touch
-        (``_correct``), and record where the tip is (base frame, metres)."""
-        planned = self._touch_plan
-        self._correct(planned, planned.q_approach, planned.q_approach, 0)
+        """Correct the residual above the marker, descend onto it, correct again at the touch (``_correct``,
+        where config.correction_at says), and record where the tip is (base frame, metres)."""
+        planned, where = self._touch_plan, self.config.correction_at
+        if where != "touch":
+            self._correct(planned, planned.q_approach, planned.q_approach, 0)
         for q in self._touch_plan.descent:
             self._move(q)
-        self._correct(planned, planned.q_touch, self._touch_plan.q_touch, -1)
+        if where != "above":
+            self._correct(planned, planned.q_touch, self._touch_plan.q_touch, -1)
         result, q_touch = self._result, self.arm.positions()
         result.touch_s = self.arm.now() - self._t0
         result.q_touch = [float(v) for v in q_touch]
@@ -233,11 +235,10 @@ class Controller:
         return Event.ARRIVED
 
     def _correct(self, planned, q_goal, q_start, pose: int) -> None:
-        """Visual servoing on the pointer's fiducial from q_start toward its place at q_goal (rad,
-        ``arpa.touch_correction``), the plan's pose number `pose` of [approach, *descent] (how its joints
-        arrived, ``arpa.sag``); the plan's poses shifted by the correction when that is safe. Nothing
-        without a camera matrix (heights) or with config.correction_steps = 0; a fiducial not seen leaves
-        the plan as it was."""
+        """Visual servoing on the pointer's fiducial from q_start toward its place at q_goal (rad), pose
+        `pose` of [approach, *descent] (``arpa.touch_correction``); the plan's poses shifted by it when safe,
+        the last step taken by the next move. Nothing without a camera matrix (heights) or with
+        config.correction_steps = 0; a fiducial not seen leaves the plan as it was."""
         cfg = self.config
         if cfg.correction_steps == 0 or getattr(self.calibration, "K", None) is None:
             return
@@ -251,6 +252,8 @@ class Controller:
             return
         self._touch_plan = plan
         self._log(f"corrected in {fix.steps} step(s), fiducial {fix.error_mm:.2f} mm from its place")
+        if pose == -1 and fix.steps:  # at the touch there is no next move: take the last step now
+            self._move(plan.q_touch)
 
     def _dwell(self) -> Event:
         """Stay at the marker for config.dwell_s seconds of the arm's clock."""
@@ -264,7 +267,8 @@ class Controller:
             try:
                 for q in self._touch_plan.lift:  # straight up to the approach pose
                     self._move(q)
-                self._go_home()
+                self._fold()
+                self._move(self.model.home)
                 self._result.cycle_s = self.arm.now() - self._t0
                 self._result.cycle_bound_s = self._cycle_bound()
                 self._result.peak_load = self._peak_load()
@@ -304,10 +308,6 @@ class Controller:
             raise Refused(
                 f"the marker moved {moved * 1000:.0f} mm during the move: going home, press ready again"
             )
-
-    def _go_home(self) -> None:
-        self._fold()
-        self._move(self.model.home)
 
     def _fold(self) -> None:
         """The torque-aware waypoints before home (none when the arm does not lean far)."""

@@ -23,8 +23,9 @@ class ControllerConfig:
     dwell_s: float = 0.5  # time at the marker
     move_timeout_s: float = 15.0
     marker_moved_tolerance: float = 0.01  # abort if the marker is seen this far from the plan
-    correction_steps: int = 4  # visual-servoing steps above the marker before descending (0: none)
+    correction_steps: int = 1  # visual-servoing looks and steps (arpa.touch_correction; 0: no correction)
     correction_tolerance: float = 0.0005  # they stop when the fiducial is seen this near its place (m)
+    correction_at: str = "above"  # where: "above" the marker, at the "touch", or "both" (CORRECTION_AT)
     expect_sag: bool = True  # the fiducial's height with the servos' sag (real servos); False: an exact twin
     home_rule: str = "torque"  # the way home (arpa.touch_plan.HOME_RULES): "torque", "2018" or "direct"
 
@@ -34,6 +35,10 @@ class ControllerConfig:
             check_range(getattr(self, name), f"ControllerConfig.{name}", bounds, integer)
         if not isinstance(self.expect_sag, bool):
             raise ValueError(f"ControllerConfig.expect_sag must be True or False, got {self.expect_sag!r}")
+        if self.correction_at not in CORRECTION_AT:
+            raise ValueError(
+                f"ControllerConfig.correction_at must be one of {CORRECTION_AT}, got {self.correction_at!r}"
+            )
         if self.home_rule not in HOME_RULES:
             raise ValueError(
                 f"ControllerConfig.home_rule must be one of {HOME_RULES}, got {self.home_rule!r}"
@@ -41,6 +46,7 @@ class ControllerConfig:
         return self
 
 
+CORRECTION_AT = ("above", "touch", "both")
 CONFIG_RANGES = {  # setting: ((lowest, highest), whole number?) in the units of ControllerConfig
     "frames": ((1, 100), True),
     "min_found_fraction": ((0.0, 1.0), False),

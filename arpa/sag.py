@@ -54,20 +54,21 @@ def commands_for(model: ArmModel, q, came=0.0) -> np.ndarray:
     return q_c
 
 
-def compensated(model: ArmModel, plan: TouchPlan, q_start) -> TouchPlan | None:
+def compensated(model: ArmModel, plan: TouchPlan, q_start) -> TouchPlan:
     """The plan, reached from q_start (rad), with every pose replaced by its command (``commands_for``) and
-    ``came`` set; None when one of those commands lies outside the joint limits (then send the plan as it
-    is: it errs by the sag)."""
+    ``came`` set. A command past a joint limit is held at the limit (that joint then errs by the rest, and
+    the plan's notes say which)."""
     path = np.array([q_start, plan.q_approach, *plan.descent], dtype=float)
     came = arrival_directions(path)
-    commands = commands_for(model, path[1:], came)
-    if not np.all(model.within_limits(commands)):
-        return None
+    wanted = commands_for(model, path[1:], came)
+    commands = np.clip(wanted, *model.joint_limits.T)
+    short = [name for name, cut in zip(model.joint_names, np.any(commands != wanted, axis=0)) if cut]
+    notes = [f"{', '.join(short)} held at the limit, short of the sag and play" for _ in short[:1]]
     return replace(
         plan,
         q_approach=commands[0],
         q_touch=commands[-1],
         descent=list(commands[1:]),
         came=list(came),
-        notes=[*plan.notes, "commands raised by the modelled sag and play"],
+        notes=[*plan.notes, "commands raised by the modelled sag and play", *notes],
     )

@@ -1,22 +1,21 @@
 """Closing the loop at the touch: move the arm until the camera sees the pointer's fiducial where the
-plan puts it, above the marker before descending and again at the touch.
+plan puts it, above the marker before descending (and, if asked, again at the touch).
 
-At a planned pose q_goal the model puts the fiducial (``arpa.fiducial``) at p_goal = FK(q_goal). The
-camera sees it at pixel (u, v), i.e. at the table point ``calibration.to_table((u, v), height=z)`` of the
-height z the model gives it (with the servos' sag): the error e = p_goal - p_seen (horizontal, metres) is
-how far the real arm is from the model. One step of visual servoing on the fiducial's position Jacobian J
-(3 x n, ``arpa.statics.point_jacobian``) asks for the horizontal move e at constant height, damped least
-squares:
+At a planned pose q_goal the model puts the fiducial (``arpa.fiducial``) at p_goal = FK(q_goal) (with the
+servos' sag and play, ``arpa.arm_calibration.shaft_angles``). The camera sees it at pixel (u, v), i.e. at
+the table point ``calibration.to_table((u, v), height=z)`` of the height z the model gives it: the error
+e = p_goal - p_seen (horizontal, metres) is how far the real arm is from the model. One step of visual
+servoing on the fiducial's position Jacobian J (3 x n, ``arpa.statics.point_jacobian``) asks for the
+horizontal move e at constant height, damped least squares:
 
     dq = J^T (J J^T + lambda^2 I)^-1 [e_x, e_y, 0],
 
-scaled down so that no joint turns more than ``MAX_STEP`` per step and ``MAX_TOTAL`` in all. It repeats
-until |e| is under the tolerance or after ``steps`` steps (``correct``). The correction found above the
-marker is added to the touch pose (``shifted``), so the tip comes down near the marker; the descent itself
-moves the joints, and their backlash and deadband take up again, so a second correction at the touch
-closes what is left, at constant height. The marker is not looked at here: from above it is mostly hidden
-under the pointer, so its position is the one the camera measured before the arm moved (same camera, same
-calibration).
+scaled down so that no joint turns more than ``MAX_STEP`` per step and ``MAX_TOTAL`` in all. ``correct``
+looks, steps, and looks again until |e| is under the tolerance or it has taken ``steps`` steps; the last
+step is not moved there but added to the rest of the plan (``shifted``), so the descent that follows
+takes it on its way down, and no time is spent on a move of its own or on a look after it. The marker is
+not looked at here: from above it is mostly hidden under the pointer, so its position is the one the camera
+measured before the arm moved (same camera, same calibration).
 """
 
 from __future__ import annotations
@@ -40,8 +39,8 @@ MAX_TOTAL = math.radians(6.0)  # rad per joint over the whole correction
 
 @dataclass
 class Correction:
-    """Commanded minus planned angles (n,) rad, steps moved, and the last error seen (mm; NaN if the
-    fiducial was not seen whole, and then dq is what the steps before did)."""
+    """Commanded minus planned angles (n,) rad, steps moved, and the error seen at the last look, before
+    the last step (mm; NaN if the fiducial was not seen whole, and then dq is what the steps before did)."""
 
     dq: np.ndarray
     steps: int
@@ -85,25 +84,28 @@ def correct(
     came=0.0,
 ) -> Correction:
     """Visual servoing (module doc) toward the fiducial's place at q_goal (rad), the arm commanded to
-    q_start (rad, default q_goal) already; a Correction relative to q_goal. sag, came: see fiducial_error."""
+    q_start (rad, default q_goal) already; a Correction relative to q_goal. Up to `steps` looks, each
+    giving a step; every step but the last is moved here, the last is left to the caller's next move (it
+    shifts the plan, ``shifted``). sag, came: see fiducial_error."""
     model, q_goal = arm.model, np.asarray(q_goal, dtype=float)
-    q, moved, error = np.array(q_goal if q_start is None else q_start, dtype=float), 0, None
+    q, taken, error = np.array(q_goal if q_start is None else q_start, dtype=float), 0, None
     lo, hi = model.joint_limits.T
-    while True:
+    while taken < steps:
         camera.read()  # one frame's time (1/30 s) for the shafts to settle after the move: not used
         error = fiducial_error(model, calibration, q, q_goal, camera.read(), sag, came)
-        if error is None or np.linalg.norm(error) < tolerance or moved >= steps:
+        if error is None or np.linalg.norm(error) < tolerance:
             break
         q = np.clip(
             q + servo_step(model, q, error),
             np.maximum(lo, q_goal - MAX_TOTAL),
             np.minimum(hi, q_goal + MAX_TOTAL),
         )
-        arm.move_to(q)
-        arm.wait_until_still(15.0)
-        moved += 1
+        taken += 1
+        if taken < steps:
+            arm.move_to(q)
+            arm.wait_until_still(15.0)
     error_mm = float("nan") if error is None else float(np.linalg.norm(error) * 1000)
-    return Correction(q - q_goal, moved, error_mm)
+    return Correction(q - q_goal, taken, error_mm)
 
 
 def shifted(model: ArmModel, plan: TouchPlan, dq, joint_clearance: float) -> TouchPlan | None:

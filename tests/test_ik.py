@@ -223,12 +223,12 @@ def test_unreachable_targets_say_why_and_stay_in_limits(target, phrase):
 def test_limit_reasons():
     arm = load_arm("arpa2018")
     low_far = ik.solve(arm, [0.22, 0.0, -0.02])  # within the links' reach (0.244 m from the shoulder)
-    assert not low_far.ok and "needs shoulder at" in low_far.reason and "limit 45 deg" in low_far.reason
+    assert not low_far.ok and "needs shoulder at" in low_far.reason and "limit 45.0 deg" in low_far.reason
     level = ik.solve(arm, [0.03, 0.0, 0.03], pitch=0.0)  # pointing outwards, close to the base and low
     assert not level.ok and "needs elbow at" in level.reason and arm.within_limits(level.q)
     narrow = dataclasses.replace(arm, joint_limits=np.radians([[-45, 45], [-45, 45]] + [[-90, 90]] * 3))
     behind = ik.solve(narrow, [0.0, 0.12, 0.0])
-    assert not behind.ok and "needs base_yaw at 90 deg, limit 45 deg" in behind.reason
+    assert not behind.ok and "needs base_yaw at 90.0 deg, limit 45.0 deg" in behind.reason
     assert narrow.within_limits(behind.q)
     up = ik.solve(arm, [0.25, 0.0, 0.086], pitch=math.pi / 2)  # the pointer joint would be 0.252 m out
     assert not up.ok and "out of reach at pitch 90 deg" in up.reason

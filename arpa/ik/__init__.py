@@ -5,7 +5,7 @@ steepest rule why where it has none); ``STEEPEST``, straight down when the joint
 steepest pitch that does; or an angle, the hand angle leaving the most room. A seed picks the posture of that
 family or pitch nearest it. Other arms, and ``method="numerical"``, use damped least squares
 (``arpa.ik.numerical``). An unreachable target gets the reason ("out of reach by 23 mm", "needs shoulder at
-52 deg, limit 45 deg", "too close to the base axis ...") and from ``solve`` the closest in-limit attempt.
+52.3 deg, limit 45.0 deg", "too close to the base axis ...") and from ``solve`` the closest in-limit attempt.
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def _reason(pa, names, target, pitch, found, posture) -> str:
         excess = [max(lo - v, v - hi) for v, lo, hi in zip(q, pa.lower, pa.upper)]
         j = excess.index(max(excess))
         limit = pa.lower[j] if q[j] < pa.lower[j] else pa.upper[j]
-        return f"needs {names[j]} at {math.degrees(q[j]):.0f} deg, limit {math.degrees(limit):.0f} deg"
+        return f"needs {names[j]} at {math.degrees(q[j]):.1f} deg, limit {math.degrees(limit):.1f} deg"
     beyond = min(abs(b.w) for b in found) - sum(pa.lengths)  # m, from the shoulder axis
     if beyond > 0:
         return f"out of reach by {beyond * 1000:.0f} mm"
