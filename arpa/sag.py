@@ -28,7 +28,7 @@ from arpa.arm_calibration import model_params, shaft_angles
 from arpa.model import ArmModel
 from arpa.touch_plan import TouchPlan
 
-STEPS = 4  # fixed-point steps: the sag's change between them shrinks ~100-fold per step on this arm
+STEPS = 6  # fixed-point steps: each shrinks the error 10- to 100-fold on this arm (1e-9 rad after 6)
 MOVED = 1e-4  # rad: a joint turning less than this between two poses keeps the direction it had
 
 

@@ -1,11 +1,14 @@
-"""Full-loop timings on the twin against the servo limits: cycle time over its lower bound, touch time, and
-the peak servo load, for each return-home rule.
+"""Full-loop timings on the twin against the servo limits: cycle time over its lower bound, touch time, touch
+error and the peak servo load, for each return-home rule, and for the default rule without the correction.
+
+The loop is ``make demo``'s: servo unit 4, calibrated with the camera first (``run_demo``).
 
 Placements: a polar grid over the whole reachable table (every point the planner accepts from home, radius
 and bearing in even steps), at least 50. Per rule it prints the median and worst ``cycle_s / cycle_bound_s``
 (``cycle_bound_s``: the cycle's moves at the speed and acceleration limits + dwell + camera frames), the
 median and 95th percentile touch time (ready -> touch) and cycle time (simulated s), planning time (wall
-ms), and each servo's largest gravity load as a share of its stall torque over all cycles.
+ms), the touch error (modelled tip to the marker's true centre, median / p95 / max mm), and each servo's
+largest gravity load as a share of its stall torque over all cycles.
 Run: .venv/bin/python benchmarks/bench_loop.py [N]
 """
 
@@ -57,17 +60,16 @@ def main(n: int = 50):
     )
     print(
         f"{'rule':7s} {'ok':>6s} {'ratio med/max':>14s} {'touch_s med/p95':>16s} {'cycle_s med/p95':>16s} "
-        f"{'bound_s med':>11s} {'plan_ms med':>11s}  peak load / stall per joint (base first)"
+        f"{'bound_s med':>11s} {'plan_ms med':>11s} {'error_mm med/p95/max':>20s}  "
+        "peak load / stall per joint (base first)"
     )
-    for rule in ("torque", "2018", "direct"):
-        out = run_demo(
-            targets=targets,
-            config=ControllerConfig(home_rule=rule),
-            out_dir="out/bench_loop",
-            log=lambda *a: None,
-        )
+    rows = [(r, ControllerConfig(home_rule=r)) for r in ("torque", "2018", "direct")]
+    for rule, config in [*rows, ("no look", ControllerConfig(correction_steps=0))]:
+        out = run_demo(targets=targets, config=config, out_dir="out/bench_loop", log=lambda *a: None)
         rec = [r for r in out.records if r["ok"]]
-        pick = {k: np.array([r[k] for r in rec]) for k in ("touch_s", "cycle_s", "cycle_bound_s", "plan_ms")}
+        keys = ("touch_s", "cycle_s", "cycle_bound_s", "plan_ms", "error_mm")
+        pick = {k: np.array([r[k] for r in rec]) for k in keys}
+        errors = pick["error_mm"]
         ratio = pick["cycle_s"] / pick["cycle_bound_s"]
         peak = np.max([r["peak_load"] for r in rec], axis=0)
 
@@ -77,7 +79,8 @@ def main(n: int = 50):
         print(
             f"{rule:7s} {len(rec):>3d}/{len(out.records):<2d} {np.median(ratio):>7.2f} / {ratio.max():4.2f} "
             f"{fmt('touch_s', 2):>16s} {fmt('cycle_s', 2):>16s} {np.median(pick['cycle_bound_s']):>11.2f} "
-            f"{np.median(pick['plan_ms']):>11.1f}  {' '.join(f'{v:.0%}' for v in peak)}"
+            f"{np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
+            f"{np.percentile(errors, 95):4.2f} / {errors.max():4.2f}  {' '.join(f'{v:.0%}' for v in peak)}"
         )
 
 

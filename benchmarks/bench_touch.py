@@ -1,12 +1,14 @@
 """Touch error on seeded servo units: before arm calibration, after it, and with the correction at the touch.
 
 For each unit (``Twin(servo_errors=seed)``): the lesson-06 table calibration, the green fiducial on the
-pointer, then one cycle of the full loop (``arpa.controller``, one frame to acquire) per seeded placement
-with (a) the nominal arm file and no correction, (b) the unit's arm file fitted by ``calibrate_arm`` and no
-correction, (c) that file and the correction at the touch. The touch error is the modelled tip's horizontal
-distance from the marker's true centre at the dwell. Also: the calibration's time on the arm's clock, the
-fitted centre offsets against the unit's truth, and each servo's peak holding torque along every cycle as
-a share of its stall torque (``arpa.statics``, the arm file's datasheets).
+pointer, then one cycle of the full loop (``arpa.controller``, one frame to acquire) per seeded placement with
+(a) the nominal arm file and no correction, (b) the unit's arm file fitted by ``calibrate_arm`` and no
+correction, (c) that file and the controller's default correction (``ControllerConfig``: one look above the
+marker). Every case plans with the modelled sag (and, calibrated, the fitted play: ``arpa.sag``). The touch
+error is the modelled tip's horizontal distance from the marker's true centre at the dwell. Also: the
+calibration's time on the arm's clock, the fitted centre offsets against the unit's truth, and each servo's
+peak holding torque along every cycle as a share of its stall torque (``arpa.statics``, the arm file's
+datasheets).
 
 Run: .venv/bin/python benchmarks/bench_touch.py [UNITS] [PLACEMENTS] [WORKERS]
 """
@@ -31,11 +33,11 @@ from arpa.statics import gravity_torques
 CASES = ("before calibration", "after calibration", "with correction")
 
 
-def touch_errors(twin, camera, table, model, targets, correction_steps):
+def touch_errors(twin, camera, table, model, targets, correct: bool):
     """Touch errors (mm) of one cycle per target, the host using `model`; and the peak load per joint."""
     twin.model = model
     tips = []
-    config = ControllerConfig(frames=1, correction_steps=correction_steps)
+    config = ControllerConfig(frames=1) if correct else ControllerConfig(frames=1, correction_steps=0)
     at_dwell = lambda state: state is State.DWELL and tips.append(twin.tip_position())  # noqa: E731
     controller = Controller(twin, camera, table, config, on_transition=at_dwell)
     errors, start = [], len(twin.shaft_trajectory.t)
@@ -60,12 +62,12 @@ def one_unit(seed: int, placements: int):
         table, _ = calibrate_in_twin(twin, camera, marker)
         twin.remove_marker(marker)
         twin.add_fiducial()
-        before, load_a = touch_errors(twin, camera, table, nominal, targets, 0)
+        before, load_a = touch_errors(twin, camera, table, nominal, targets, False)
         twin.model = nominal
         fit = calibrate_arm(twin, camera, table, out=None)
         model = calibrated_model(nominal, fit)
-        after, load_b = touch_errors(twin, camera, table, model, targets, 0)
-        corrected, load_c = touch_errors(twin, camera, table, model, targets, 4)
+        after, load_b = touch_errors(twin, camera, table, model, targets, False)
+        corrected, load_c = touch_errors(twin, camera, table, model, targets, True)
         offset_error = np.degrees(np.abs(fit.offset - twin.servo_model.errors.offset_rad))
     load = np.max([load_a, load_b, load_c], axis=0)
     return dict(errors=(before, after, corrected), seconds=fit.seconds, offset_error=offset_error, load=load)

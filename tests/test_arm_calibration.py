@@ -14,6 +14,7 @@ from arpa.arm_calibration import (
     checked_fit,
     fit_joint_errors,
     identity_params,
+    model_params,
     observability,
     predict_pixels,
 )
@@ -24,6 +25,7 @@ from arpa.demo import REFERENCE_XY, calibrate_in_twin, random_reachable_targets
 from arpa.fiducial import FIDUCIAL_RGB, detect_fiducial
 from arpa.model import ArmFileError, load_arm
 from arpa.pinhole import project
+from arpa.sag import compensated
 from arpa.sim import Twin
 from arpa.sim_camera import CameraConfig, camera_pose, intrinsics
 from arpa.touch_plan import plan_touch
@@ -59,12 +61,15 @@ def test_the_fit_finds_each_units_centre_offsets_and_scales(unit):
     twin, _, _, result, _ = unit
     truth = twin.servo_model.errors
     error_deg = np.degrees(np.abs(result.offset - truth.offset_rad))
-    # the elbow's deadband under a load that always pulls one way looks like an offset of its half-band
-    assert np.all(error_deg <= 1.0), error_deg
-    assert np.median(error_deg) <= 0.5, error_deg
+    # a deadband under a load that always pulls one way looks like an offset of its half-band
+    assert np.all(error_deg <= 0.5), error_deg
     assert np.all(np.abs(result.scale - (1 + truth.scale)) <= 0.01)
     assert result.rms_px <= 1.0 and result.seconds <= 60.0
     assert np.all(result.offset_sigma > 0) and np.all(result.offset_sigma < np.radians(0.5))
+    # the base carries no load: it stops short by half its backlash and half its deadband, from either side
+    base_play = truth.backlash_rad[0] / 2 + twin.servo_model.deadband_rad[0] / 2
+    assert np.degrees(abs(result.play[0] - base_play)) < 0.1, (result.play, base_play)
+    assert np.all(result.play >= 0) and np.all(result.play < np.radians(2.0))
 
 
 def test_the_procedure_shows_its_progress_on_one_line(unit):
@@ -80,8 +85,10 @@ def test_the_calibrated_arm_touches_where_the_nominal_one_misses(unit):
         twin.model, arm, errors = model, twin, []  # the host drives the same servos with another arm file
         for xy in random_reachable_targets(nominal, 6, seed=4):
             plan = plan_touch(arm.model, xy, arm.positions())
-            arm.move_to(plan.q_touch)
-            arm.wait_until_still()
+            plan = compensated(arm.model, plan, arm.positions())  # as the controller sends it
+            for q in [plan.q_approach, *plan.descent]:
+                arm.move_to(q)
+                arm.wait_until_still()
             twin.sleep(0.3)
             errors.append(1000 * np.hypot(*(twin.tip_position()[:2] - xy)))
             arm.move_to(plan.q_approach)
@@ -89,9 +96,9 @@ def test_the_calibrated_arm_touches_where_the_nominal_one_misses(unit):
         misses[name] = np.array(errors)
     twin.model = nominal
     assert np.median(misses["nominal"]) > 5.0
-    # what is left is backlash, deadband and sag, which the plan does not compensate (the correction at the
-    # touch does: tests/test_touch_correction.py); bench_touch.py measures it over 20 units
-    assert np.median(misses["calibrated"]) < 3.5 and misses["calibrated"].max() < 5.5, misses
+    # what is left (a deadband a load takes up, the fit's own error) the correction at the touch closes
+    # (tests/test_touch_correction.py); bench_touch.py measures it over 20 units
+    assert np.median(misses["calibrated"]) < 1.5 and misses["calibrated"].max() < 3.0, misses
 
 
 def test_the_units_arm_file_keeps_the_fit_and_loads(unit, tmp_path):
@@ -105,6 +112,7 @@ def test_the_units_arm_file_keeps_the_fit_and_loads(unit, tmp_path):
         assert theirs.us_per_rad == pytest.approx(mine.us_per_rad, abs=1e-3)
     section = back.arm_calibration
     assert section["rms_px"] == pytest.approx(result.rms_px, abs=1e-4)
+    np.testing.assert_allclose(model_params(back)[10:], result.play, atol=1e-7)  # the planner's plays
     np.testing.assert_allclose(section["offset_sigma_deg"], np.degrees(result.offset_sigma), atol=1e-6)
     again = write_unit_arm_file(back, back, result, "again", tmp_path / "again.toml")  # a copy of a copy
     assert again.read_text().count("[arm_calibration]") == 1
@@ -120,6 +128,20 @@ def test_an_exact_measurement_gives_back_the_errors_and_full_rank():
     assert result.rms_px < 1e-6
     assert np.all(observability(arm, table, q) > 1.0)
     assert len(observability(arm, table, q, with_lengths=True)) == 14
+
+
+def test_pixels_seen_from_both_sides_give_back_each_joints_play():
+    arm, table = load_arm(), exact_table_calibration()
+    q = np.random.default_rng(0).uniform(-0.6, 0.6, (20, 5)) * [1, 0.6, 1, 1, 1]
+    truth = np.r_[
+        np.radians([3, -5, 7, 2, -4]), [1.02, 0.97, 1.01, 1.03, 0.99], np.radians([0.8, 0.3, 0, 0.6, 1])
+    ]
+    sides = np.stack([predict_pixels(arm, table, truth, q, came) for came in (-1.0, 1.0)], axis=1)
+    result = fit_joint_errors(arm, table, q, sides)
+    np.testing.assert_allclose(np.r_[result.offset, result.scale, result.play], truth, atol=1e-6)
+    np.testing.assert_allclose(result.pixels, sides.mean(axis=1))  # what the lesson refits without plays
+    plain = fit_joint_errors(arm, table, q, sides.mean(axis=1))
+    assert plain.play is None and np.abs(plain.offset - truth[:5]).max() < np.radians(1.0)
 
 
 def test_a_fit_that_does_not_explain_the_pixels_is_refused():

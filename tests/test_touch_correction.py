@@ -11,7 +11,7 @@ from arpa.fiducial import FIDUCIAL_OFFSET, fiducial_position
 from arpa.model import load_arm
 from arpa.servo_model import DEFAULT_UNIT
 from arpa.sim import Twin
-from arpa.touch_correction import MAX_STEP, servo_step, shifted
+from arpa.touch_correction import MAX_STEP, correct, servo_step, shifted
 from arpa.touch_plan import plan_touch
 
 TARGETS = [(0.12, 0.05), (0.16, -0.06), (0.10, -0.10), (0.14, 0.10)]
@@ -47,7 +47,7 @@ def test_the_exact_twin_needs_no_correction():
 
 def test_on_a_unit_with_errors_the_correction_brings_the_tip_nearer():
     _, without = touches(4, ControllerConfig(correction_steps=0))
-    records, corrected = touches(4, ControllerConfig())
+    records, corrected = touches(4, ControllerConfig(correction_steps=4))
     assert all(r.ok and r.correction_steps >= 1 for r in records)
     assert without.min() > 5.0  # an uncalibrated unit misses by millimetres
     # steps of at most 1.5 deg, 6 deg in all: the correction is for what calibration leaves, but it helps here
@@ -83,3 +83,35 @@ def test_the_demo_calibrates_the_arm_first_and_its_records_say_how_it_corrected(
         assert record["error_mm"] < 1.5  # the modelled tip to the marker's true centre
     unit_file = load_arm(data_dir() / "arms" / f"arpa2018_unit{DEFAULT_UNIT}.toml")
     assert unit_file.arm_calibration["poses"] >= 8 and unit_file.arm_calibration["rms_px"] <= 1.0
+
+
+class CountingArm:
+    """The twin's arm, counting the moves asked of it."""
+
+    def __init__(self, twin):
+        self.twin, self.model, self.moves = twin, twin.model, 0
+
+    def move_to(self, q):
+        self.moves += 1
+        return self.twin.move_to(q)
+
+    def wait_until_still(self, timeout):
+        self.twin.wait_until_still(timeout)
+
+
+def test_the_last_step_is_left_to_the_next_move_and_the_first_looks_cost_one_move_each():
+    with Twin("arpa2018", servo_errors=4) as twin:
+        camera = TwinCamera(twin)
+        marker = twin.add_marker(REFERENCE_XY[0])
+        calibration, _ = calibrate_in_twin(twin, camera, marker)
+        twin.remove_marker(marker)
+        twin.add_fiducial()
+        q = plan_touch(twin.model, (0.13, 0.04), twin.model.home).q_approach
+        twin.move_to(q)
+        twin.wait_until_still()
+        arm = CountingArm(twin)
+        one = correct(arm, camera, calibration, q, steps=1)
+        assert one.steps == 1 and arm.moves == 0 and np.abs(one.dq).max() > 0  # an uncalibrated unit is off
+        np.testing.assert_allclose(twin.positions(), q, atol=1e-3)  # the arm has not moved
+        three = correct(arm, camera, calibration, q, steps=3)
+        assert three.steps == 3 and arm.moves == 2
