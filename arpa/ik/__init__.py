@@ -86,7 +86,8 @@ def _reason(pa, names, target, pitch, found, posture) -> str:
             f"target at least that far out, it is {math.hypot(target[0], target[1]) * 1000:.0f} mm"
         )
     if posture is not None or not any(b.fits for b in found):
-        q = posture.q if posture else (min((b.q1 for b in found), key=lambda v: abs(v - pa.centres[0])),)
+        nearest = min((b.q1 for b in found), key=lambda v: max(pa.lower[0] - v, v - pa.upper[0]))
+        q = posture.q if posture else (nearest,)  # the base angle nearest to being within its limits
         excess = [max(lo - v, v - hi) for v, lo, hi in zip(q, pa.lower, pa.upper)]
         j = excess.index(max(excess))
         limit = pa.lower[j] if q[j] < pa.lower[j] else pa.upper[j]
