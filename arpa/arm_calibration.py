@@ -275,8 +275,8 @@ def calibrate_arm(
     max_rms_px."""
     t0, model = arm.now(), arm.model
     if poses is None:
-        size = (2 * calibration.K[0, 2] + 1, 2 * calibration.K[1, 2] + 1)
-        poses = calibration_poses(model, calibration, size)
+        height, width = camera.read().shape[:2]  # the image the ball must stay inside
+        poses = calibration_poses(model, calibration, (width, height))
     kept, pixels, skipped = [], [], []
     for k, q in enumerate(poses):
         if out is not None:

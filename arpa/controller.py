@@ -28,7 +28,7 @@ from arpa.interrupts import as_interrupted
 from arpa.kinematics import tip_position
 from arpa.path_load import has_stall_torques, load_share
 from arpa.ready import ReadySignal
-from arpa.sag import compensated
+from arpa.sag import compensated, resting_tip
 from arpa.states import MAX_TRANSITIONS, TRANSITIONS, Event, State, next_state
 from arpa.touch_correction import correct, shifted
 from arpa.touch_plan import cycle_bound_s, lift_off, plan_touch, return_home_waypoints
@@ -231,7 +231,7 @@ class Controller:
         result, q_touch = self._result, self.arm.positions()
         result.touch_s = self.arm.now() - self._t0
         result.q_touch = [float(v) for v in q_touch]
-        result.tip_xyz = tuple(float(v) for v in tip_position(self.model, q_touch))
+        result.tip_xyz = tuple(float(v) for v in resting_tip(self.model, self._touch_plan, q_touch))
         return Event.ARRIVED
 
     def _correct(self, planned, q_goal, q_start, pose: int) -> None:

@@ -73,9 +73,9 @@ class CycleResult:
     error: bool = False  # True when something failed (not a refusal the student can fix)
     detected_px: tuple[float, float] | None = None
     detected_xy: tuple[float, float] | None = None
-    q_touch: list[float] | None = None
+    q_touch: list[float] | None = None  # the command at the touch (rad; the demo's records: the shafts)
     correction_steps: int | None = None  # steps of the correction at the touch (None: not tried)
-    tip_xyz: tuple[float, float, float] | None = None
+    tip_xyz: tuple[float, float, float] | None = None  # where the model puts the tip then (m, arpa.sag)
     touch_s: float | None = None
     cycle_s: float | None = None
     cycle_bound_s: float | None = None  # the cycle's moves at the limits + dwell + camera frames (touch_plan)

@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from arpa.arm_calibration import model_params, shaft_angles
+from arpa.kinematics import tip_position
 from arpa.model import ArmModel
 from arpa.touch_plan import TouchPlan
 
@@ -72,3 +73,12 @@ def compensated(model: ArmModel, plan: TouchPlan, q_start) -> TouchPlan:
         came=list(came),
         notes=[*plan.notes, "commands raised by the modelled sag and play", *notes],
     )
+
+
+def resting_tip(model: ArmModel, plan: TouchPlan, q) -> np.ndarray:
+    """Where the model puts the tip (3,) m, base frame, with the arm commanded to q (n,) rad at the end of
+    the plan's descent: its shafts sagged and short by their plays when the plan's poses are commands
+    (``compensated``), else at q."""
+    if not plan.came:
+        return tip_position(model, q)
+    return tip_position(model, shaft_angles(model, model_params(model), q, plan.came[-1]))

@@ -103,7 +103,7 @@ def find_end_stop(
         if stalled[k] and stalled[k - 1]:  # confirmed: the stop lies within half a step of pulses[k - 2]
             return pulses[k - 2] - sign * (step_us // 2 + margin_us)
         if stalled[k] and k == len(pulses) - 1:  # the last step, unconfirmed: a step more to spare
-            return pulses[k - 2] - sign * (step_us // 2 + margin_us)
+            return pulses[max(k - 2, 0)] - sign * (step_us // 2 + margin_us)
     return limit_us
 
 

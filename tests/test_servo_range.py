@@ -97,6 +97,11 @@ def test_a_joint_that_never_moves_is_found_stopped_at_once():
     assert found < 1472
 
 
+def test_a_single_step_search_that_stalls_ends_short_of_its_start_not_at_its_limit():
+    found = find_end_stop(lambda p: 0.0, 1472, 1500, 590.0)  # one 28 us step, the joint did not follow
+    assert found == 1472 - (40 // 2 + 30)
+
+
 def test_the_copy_clips_the_joint_limits_to_the_measured_range_and_loads(tmp_path):
     ranges = ARM.servo_range_us.copy()
     ranges[0], ranges[2] = (700, 2200), (600, 2350)
