@@ -7,9 +7,10 @@ import pytest
 
 from arpa.arm_calibration import model_params, shaft_angles
 from arpa.arm_interface import command_pulses
+from arpa.cycle import ControllerConfig
 from arpa.kinematics import tip_position
 from arpa.model import load_arm
-from arpa.sag import arrival_directions, commands_for, compensated
+from arpa.sag import arrival_directions, commands_for, compensated, resting_tip
 from arpa.servo_model import ServoErrors, ServoModel
 from arpa.touch_plan import plan_touch
 
@@ -44,6 +45,14 @@ def test_a_servo_unit_without_offsets_rests_on_the_compensated_plan_and_misses_t
     assert np.linalg.norm(tip_mm(raised.q_touch) - planned) < 0.5  # whole-us pulses: up to 0.05 deg a joint
     assert np.linalg.norm(tip_mm(plan.q_touch) - planned) > 3.0  # the sag the compensation takes out
     assert len(raised.came) == 1 + len(raised.descent) and "sag" in raised.notes[-1]
+    # the record's tip (CycleResult.tip_xyz) is where the model puts it, not the raised command's tip
+    assert np.linalg.norm(resting_tip(ARM, raised, raised.q_touch) * 1000 - tip_mm(raised.q_touch)) < 0.5
+    assert np.linalg.norm(tip_position(ARM, raised.q_touch) * 1000 - tip_mm(raised.q_touch)) > 3.0
+
+
+def test_a_correction_place_that_does_not_exist_is_refused_by_name():
+    with pytest.raises(ValueError, match="correction_at must be one of"):
+        ControllerConfig(correction_at="below").check()
 
 
 def test_a_command_past_a_limit_is_held_at_it_and_the_notes_say_which_joint():
