@@ -74,7 +74,7 @@ class CycleResult:
     detected_px: tuple[float, float] | None = None
     detected_xy: tuple[float, float] | None = None
     q_touch: list[float] | None = None  # the command at the touch (rad; the demo's records: the shafts)
-    correction_steps: int | None = None  # steps of the correction at the touch (None: not tried)
+    correction_steps: int | None = None  # steps the camera's correction took (None: not tried)
     tip_xyz: tuple[float, float, float] | None = None  # where the model puts the tip then (m, arpa.sag)
     touch_s: float | None = None
     cycle_s: float | None = None

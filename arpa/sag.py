@@ -13,7 +13,7 @@ shaft_angles(q_c, came) = q for the command q_c by the fixed-point steps
 which converge because the sag changes little with the pose (a few steps reach a micro-radian); came (n,)
 is the direction each joint moved to get there (+1 up, -1 down, ``arrival_directions``).
 ``compensated(model, plan, q_start)`` applies it to every pose of a touch plan. What it cannot know, and
-leaves to the correction at the touch (``arpa.touch_correction``): how far the real stiffness differs from
+leaves to the camera's correction (``arpa.touch_correction``): how far the real stiffness differs from
 the datasheet's, and a deadband that a load takes up on one side whichever way the joint came.
 Angles in radians.
 """

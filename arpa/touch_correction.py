@@ -122,5 +122,5 @@ def shifted(model: ArmModel, plan: TouchPlan, dq, joint_clearance: float) -> Tou
         q_approach=q_approach,
         q_touch=descent[-1],
         descent=descent,
-        notes=[*plan.notes, "corrected at the touch"],
+        notes=[*plan.notes, "corrected by the camera"],
     )

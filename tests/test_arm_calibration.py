@@ -96,7 +96,7 @@ def test_the_calibrated_arm_touches_where_the_nominal_one_misses(unit):
         misses[name] = np.array(errors)
     twin.model = nominal
     assert np.median(misses["nominal"]) > 5.0
-    # what is left (a deadband a load takes up, the fit's own error) the correction at the touch closes
+    # what is left (a deadband a load takes up, the fit's own error) the camera's look above the marker closes
     # (tests/test_touch_correction.py); bench_touch.py measures it over 20 units
     assert np.median(misses["calibrated"]) < 1.5 and misses["calibrated"].max() < 3.0, misses
 

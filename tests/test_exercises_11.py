@@ -160,6 +160,14 @@ def descent_with_top(arm, top_xyz, bottom_xyz, pitch, n, q_seed):
     return np.array([q_seed, *descent_right(arm, top_xyz, bottom_xyz, pitch, n, q_seed)[:-1]])
 
 
+def descent_without_pitch(arm, top_xyz, bottom_xyz, pitch, n, q_seed):
+    poses, q = [], q_seed
+    for k in range(1, n + 1):
+        q = solve(arm, top_xyz + (bottom_xyz - top_xyz) * k / n, q_seed=q).q
+        poses.append(q)
+    return np.array(poses)
+
+
 def test_descent_poses_accepts_ik_at_equal_steps(judge):
     passed, printed = judge(check.descent_poses, descent_right)
     assert passed, printed
@@ -170,6 +178,7 @@ def test_descent_poses_accepts_ik_at_equal_steps(judge):
     [
         (descent_with_top, "the first pose is the top"),
         (descent_joint_space, "is right at"),
+        (descent_without_pitch, "pitch=pitch"),  # the right points at another pitch: named, not "steps"
         (lambda arm, a, b, pitch, n, q: descent_right(arm, a, b, pitch, n, q)[:, :4], "shape (n, 5)"),
     ],
 )

@@ -297,6 +297,12 @@ def descent_poses(student):
         return
     first_mistake(got, cases, DESCENT_MISTAKES, lambda g, m: np.allclose(g, m, rtol=0, atol=1e-6))
     tips = [tip_position(args[0], g) for g, (_, args) in zip(got, cases)]
+    points = [tip_position(args[0], w) for w, (_, args) in zip(want, cases)]
+    if all(np.allclose(t, p, rtol=0, atol=1e-6) for t, p in zip(tips, points)):
+        raise Wrong(
+            "the tips are at the right points, but the poses are not the ones asked for: is every pose "
+            "found at the given pointer pitch (solve(..., pitch=pitch)), seeded with the pose before it?"
+        )
     if all(np.allclose(t[:, :2], args[2][:2], atol=1e-4) for t, (_, args) in zip(tips, cases)):
         raise Wrong(
             "the tips are on the vertical line but not at the n equal steps: k / n of the way, k = 1..n"
