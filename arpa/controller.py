@@ -82,7 +82,7 @@ class Controller:
         if detector is None:
             from arpa.vision import detect_markers as detector
         self.arm, self.model, self.camera, self.calibration = arm, arm.model, camera, calibration
-        self.config = (config or ControllerConfig()).check()
+        self.config = (config or ControllerConfig()).check().for_arm(arm)  # expect_sag decided
         if self.config.home_rule == "torque" and not has_stall_torques(self.model):
             raise ValueError(
                 f"home_rule 'torque' needs the servos' stall torques: arm {self.model.name!r} has no "

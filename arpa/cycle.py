@@ -3,7 +3,7 @@ record (``CycleResult``). Lengths in metres, times in seconds of the arm's clock
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from arpa.bounds import DWELL_S, check_range
 from arpa.touch_plan import HOME_RULES
@@ -26,15 +26,19 @@ class ControllerConfig:
     correction_steps: int = 1  # visual-servoing looks and steps (arpa.touch_correction; 0: no correction)
     correction_tolerance: float = 0.0005  # they stop when the fiducial is seen this near its place (m)
     correction_at: str = "above"  # where: "above" the marker, at the "touch", or "both" (CORRECTION_AT)
-    expect_sag: bool = True  # the fiducial's height with the servos' sag (real servos); False: an exact twin
+    expect_sag: bool | None = (
+        None  # servos that sag and have play (arpa.sag); None: as the arm says (for_arm)
+    )
     home_rule: str = "torque"  # the way home (arpa.touch_plan.HOME_RULES): "torque", "2018" or "direct"
 
     def check(self) -> ControllerConfig:
         """Raise ValueError naming the first setting not finite or outside CONFIG_RANGES; else self."""
         for name, (bounds, integer) in CONFIG_RANGES.items():
             check_range(getattr(self, name), f"ControllerConfig.{name}", bounds, integer)
-        if not isinstance(self.expect_sag, bool):
-            raise ValueError(f"ControllerConfig.expect_sag must be True or False, got {self.expect_sag!r}")
+        if self.expect_sag is not None and not isinstance(self.expect_sag, bool):
+            raise ValueError(
+                f"ControllerConfig.expect_sag must be True, False or None, got {self.expect_sag!r}"
+            )
         if self.correction_at not in CORRECTION_AT:
             raise ValueError(
                 f"ControllerConfig.correction_at must be one of {CORRECTION_AT}, got {self.correction_at!r}"
@@ -44,6 +48,14 @@ class ControllerConfig:
                 f"ControllerConfig.home_rule must be one of {HOME_RULES}, got {self.home_rule!r}"
             )
         return self
+
+    def for_arm(self, arm) -> ControllerConfig:
+        """Self with expect_sag decided by the arm when it is None: False for an exact twin (a ``Twin``
+        without a servo model) or a ``Mirror`` of exact twins only, True for any other arm (a real one)."""
+        if self.expect_sag is not None:
+            return self
+        parts = getattr(arm, "arms", [arm])  # a Mirror's arms
+        return replace(self, expect_sag=any(getattr(a, "servo_model", True) is not None for a in parts))
 
 
 CORRECTION_AT = ("above", "touch", "both")

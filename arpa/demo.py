@@ -154,8 +154,6 @@ def run_demo(
     records so far are kept, and the exit code is 130/143 with ``message`` saying what happened."""
     model = load_arm(arm_name)
     config = (config or ControllerConfig()).check()
-    if servo_errors is None and port is None:  # the exact twin's servos do not sag
-        config = dataclasses.replace(config, expect_sag=False)
     if camera_index is not None:
         check_range(camera_index, "camera_index", CAMERA_INDEX, integer=True)
     if targets is None or len(targets) == 0:

@@ -33,7 +33,7 @@ def twin_controller(rig):
     twin.move_to(twin.model.home)
     twin.wait_until_still()
     twin.trajectory.clear()
-    return twin, Controller(twin, camera, calibration, ControllerConfig(expect_sag=False))  # exact servos
+    return twin, Controller(twin, camera, calibration, ControllerConfig())
 
 
 def cycle(controller):

@@ -62,3 +62,15 @@ def test_a_command_past_a_limit_is_held_at_it_and_the_notes_say_which_joint():
     raised = compensated(tight, plan, ARM.home)
     assert np.all(tight.within_limits(np.array([raised.q_approach, *raised.descent])))
     assert any("held at the limit" in note for note in raised.notes)
+
+
+def test_whether_to_expect_sag_is_the_arms_unless_the_config_says():
+    from arpa.mirror import Mirror
+    from arpa.sim import Twin
+
+    with Twin(ARM) as exact, Twin(ARM, servo_errors=4) as unit:
+        assert ControllerConfig().for_arm(exact).expect_sag is False
+        assert ControllerConfig().for_arm(unit).expect_sag is True
+        assert ControllerConfig().for_arm(Mirror([exact])).expect_sag is False
+        assert ControllerConfig().for_arm(object()).expect_sag is True  # a real arm (SerialArm) has no model
+        assert ControllerConfig(expect_sag=True).for_arm(exact).expect_sag is True

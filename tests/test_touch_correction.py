@@ -39,7 +39,7 @@ def touches(servo_errors, config):
 
 
 def test_the_exact_twin_needs_no_correction():
-    records, errors = touches(None, ControllerConfig(expect_sag=False))
+    records, errors = touches(None, ControllerConfig())  # the exact twin: expect_sag decided False
     assert all(r.ok for r in records)
     assert all(r.correction_steps in (0, 1) for r in records), [r.correction_steps for r in records]
     assert errors.max() < 0.5

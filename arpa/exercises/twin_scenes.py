@@ -163,7 +163,6 @@ def run_cycle_in(scene: str, **seams) -> Outcome:
         rig.twin,
         camera,
         rig.calibration,
-        ControllerConfig(expect_sag=False),  # the exact twin's servos do not sag
         on_transition=on_transition,
         **{name: guarded(fn, errors) for name, fn in seams.items()},
     )
