@@ -109,7 +109,7 @@ def test_parallax_offset_accepts_similar_triangles(judge):
         (lambda H, h, d: d * h / H, "H - h tall"),
         (lambda H, h, d: d * H / (H - h), "where the marker lands"),
         (lambda H, h, d: -parallax_offset(H, h, d), "positive"),
-        (lambda H, h, d: h * (H - h) / max(d, 1e-3), "offset is right at"),
+        (lambda H, h, d: h * (H - h) / max(d, 1e-3), "offset: right at"),
         (lambda H, h, d: [parallax_offset(H, h, d)], "shape"),
     ],
 )

@@ -127,7 +127,7 @@ def test_time_scaling_accepts_the_three_phases(judge):
     [
         (scaling_constant, "constant speed"),
         (scaling_half_ramp, "half a ramp"),
-        (scaling_unclamped, "is right at"),
+        (scaling_unclamped, ": right at"),
         (lambda T, r, t: np.array([scaling_right(T, r, t)] * 2), "one number"),
     ],
 )
@@ -177,7 +177,7 @@ def test_descent_poses_accepts_ik_at_equal_steps(judge):
     "wrong, kind",
     [
         (descent_with_top, "the first pose is the top"),
-        (descent_joint_space, "is right at"),
+        (descent_joint_space, ": right at"),
         (descent_without_pitch, "pitch=pitch"),  # the right points at another pitch: named, not "steps"
         (lambda arm, a, b, pitch, n, q: descent_right(arm, a, b, pitch, n, q)[:, :4], "shape (n, 5)"),
     ],

@@ -204,8 +204,8 @@ def wrong_at(cases, good, what: str) -> str:
     """A feedback phrase for a check that is right at some cases and wrong at others (no values shown)."""
     n_good = int(sum(good))
     if n_good == 0:
-        return f"{what} is wrong at every test case"
-    return f"{what} is right at {n_good} of {len(cases)} test cases and wrong at the others"
+        return f"{what}: wrong at every test case"
+    return f"{what}: right at {n_good} of {len(cases)} test cases, wrong at the others"
 
 
 def explained(mistakes, cases, results, agrees) -> str | None:
