@@ -193,8 +193,12 @@ class TableCalibration:
 
     def _H_at(self, height: float) -> np.ndarray:
         """Pixel -> table homography for the plane z = height."""
-        if not np.isfinite(height):
-            raise CalibrationError(f"height must be finite, got {height}")
+        number = isinstance(height, (int, float, np.number)) and not isinstance(height, bool)
+        if not (number and np.isfinite(height)):
+            raise CalibrationError(
+                f"height must be one finite number of metres, got {height!r}: for points at several heights "
+                "use points_to_pixels(points_xyz)"
+            )
         if height == 0.0:
             return self.H
         if self.K is None or self.method != "homography":

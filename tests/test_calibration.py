@@ -97,6 +97,12 @@ def test_height_needs_K_and_a_homography():
         fit_homography(px_of(T, RIG), RIG, K=K).to_table([[320, 240]], height=float("nan"))
     with pytest.raises(CalibrationError, match="not below the camera"):
         fit_homography(px_of(T, RIG), RIG, K=K).to_table([[320, 240]], height=0.7)
+    with_k = fit_homography(px_of(T, RIG), RIG, K=K)
+    for bad in (np.array([0.01, 0.02]), "0.01", True, None):  # one height per call: points_to_pixels for more
+        with pytest.raises(CalibrationError, match="one finite number of metres.*points_to_pixels"):
+            with_k.to_pixels([[0.1, 0.0], [0.2, 0.0]], height=bad)
+    heights = with_k.points_to_pixels([[0.1, 0.0, 0.01], [0.2, 0.0, 0.02]])
+    assert np.allclose(heights[1], with_k.to_pixels([[0.2, 0.0]], height=0.02)[0])
 
 
 def test_three_point_reproduces_2018_numbers_on_a_straight_down_camera():
