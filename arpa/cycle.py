@@ -26,9 +26,7 @@ class ControllerConfig:
     correction_steps: int = 1  # visual-servoing looks and steps (arpa.touch_correction; 0: no correction)
     correction_tolerance: float = 0.0005  # they stop when the fiducial is seen this near its place (m)
     correction_at: str = "above"  # where: "above" the marker, at the "touch", or "both" (CORRECTION_AT)
-    expect_sag: bool | None = (
-        None  # servos that sag and have play (arpa.sag); None: as the arm says (for_arm)
-    )
+    expect_sag: bool | None = None  # servos that sag and have play (arpa.sag); None: the arm's (for_arm)
     home_rule: str = "torque"  # the way home (arpa.touch_plan.HOME_RULES): "torque", "2018" or "direct"
 
     def check(self) -> ControllerConfig:

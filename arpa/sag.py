@@ -63,15 +63,17 @@ def compensated(model: ArmModel, plan: TouchPlan, q_start) -> TouchPlan:
     came = arrival_directions(path)
     wanted = commands_for(model, path[1:], came)
     commands = np.clip(wanted, *model.joint_limits.T)
+    notes = [*plan.notes, "commands raised by the modelled sag and play"]
     short = [name for name, cut in zip(model.joint_names, np.any(commands != wanted, axis=0)) if cut]
-    notes = [f"{', '.join(short)} held at the limit, short of the sag and play" for _ in short[:1]]
+    if short:
+        notes.append(f"{', '.join(short)} held at the limit, short of the sag and play")
     return replace(
         plan,
         q_approach=commands[0],
         q_touch=commands[-1],
         descent=list(commands[1:]),
         came=list(came),
-        notes=[*plan.notes, "commands raised by the modelled sag and play", *notes],
+        notes=notes,
     )
 
 

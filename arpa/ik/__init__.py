@@ -86,9 +86,12 @@ def _reason(pa, names, target, pitch, found, posture) -> str:
             f"target at least that far out, it is {math.hypot(target[0], target[1]) * 1000:.0f} mm"
         )
     if posture is not None or not any(b.fits for b in found):
-        nearest = min((b.q1 for b in found), key=lambda v: max(pa.lower[0] - v, v - pa.upper[0]))
-        q = posture.q if posture else (nearest,)  # the base angle nearest to being within its limits
-        excess = [max(lo - v, v - hi) for v, lo, hi in zip(q, pa.lower, pa.upper)]
+
+        def beyond(v, j):  # rad past joint j's nearer limit (negative: inside)
+            return max(pa.lower[j] - v, v - pa.upper[j])
+
+        q = posture.q if posture else (min((b.q1 for b in found), key=lambda v: beyond(v, 0)),)
+        excess = [beyond(v, j) for j, v in enumerate(q)]
         j = excess.index(max(excess))
         limit = pa.lower[j] if q[j] < pa.lower[j] else pa.upper[j]
         return f"needs {names[j]} at {math.degrees(q[j]):.1f} deg, limit {math.degrees(limit):.1f} deg"
