@@ -102,3 +102,31 @@ def rig():
     twin.remove_marker(marker)
     yield twin, camera, calibration
     twin.close()
+
+
+@pytest.fixture
+def home_rig(rig):
+    """The module's rig with its twin cleared for one test: no markers, at home, its trajectory empty."""
+    twin = rig[0]
+    for marker in list(twin.markers):
+        twin.remove_marker(marker)
+    twin.move_to(twin.model.home)
+    twin.wait_until_still()
+    twin.trajectory.clear()
+    return rig
+
+
+@pytest.fixture
+def edited_arm_file(tmp_path):
+    """edit(old, new): a copy of the shipped arpa2018 arm file with its first `old` replaced by `new` (the
+    text must be there), written to tmp_path; returns its path."""
+    from arpa.model import load_arm
+
+    def edit(old: str, new: str):
+        text = load_arm("arpa2018").source.read_text()
+        assert old in text
+        path = tmp_path / "edited.toml"
+        path.write_text(text.replace(old, new, 1))
+        return path
+
+    return edit

@@ -26,13 +26,8 @@ from arpa.vision import Marker
 
 
 @pytest.fixture
-def twin_controller(rig):
-    twin, camera, calibration = rig
-    for marker in list(twin.markers):
-        twin.remove_marker(marker)
-    twin.move_to(twin.model.home)
-    twin.wait_until_still()
-    twin.trajectory.clear()
+def twin_controller(home_rig):
+    twin, camera, calibration = home_rig
     return twin, Controller(twin, camera, calibration, ControllerConfig())
 
 

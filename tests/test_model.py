@@ -57,14 +57,6 @@ def test_unknown_arm_name_lists_the_known_ones():
         load_arm("nosucharm")
 
 
-def _broken(tmp_path, old, new):
-    text = load_arm("arpa2018").source.read_text()
-    assert old in text
-    path = tmp_path / "broken.toml"
-    path.write_text(text.replace(old, new, 1))
-    return path
-
-
 @pytest.mark.parametrize(
     "old, new, message",
     [
@@ -81,9 +73,9 @@ def _broken(tmp_path, old, new):
         ('name = "arpa2018"', "name = ", "not valid TOML"),
     ],
 )
-def test_malformed_parameter_file_is_refused_with_the_reason(tmp_path, old, new, message):
+def test_malformed_parameter_file_is_refused_with_the_reason(edited_arm_file, old, new, message):
     with pytest.raises(ArmFileError, match=message):
-        load_arm(_broken(tmp_path, old, new))
+        load_arm(edited_arm_file(old, new))
 
 
 def test_wrong_number_of_joints_is_refused(tmp_path):
@@ -135,8 +127,8 @@ def test_arpa_arm_takes_a_name_or_a_path(tmp_path, monkeypatch):
         ("name = 5", "5 is not an arm name"),
     ],
 )
-def test_the_name_inside_a_file_is_checked_too(tmp_path, line, message):
-    path = _broken(tmp_path, 'name = "arpa2018"', line)
+def test_the_name_inside_a_file_is_checked_too(edited_arm_file, line, message):
+    path = edited_arm_file('name = "arpa2018"', line)
     with pytest.raises(ArmFileError, match=f'{path}: {message}.*name = "my_arm"'):
         load_arm(path)
 

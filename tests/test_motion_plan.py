@@ -125,16 +125,12 @@ def test_the_cycle_bound_is_the_four_moves_at_the_limits_plus_the_fixed_time():
     )
 
 
-def test_a_cycle_records_its_bound_and_peak_load_and_descends_straight(rig):
+def test_a_cycle_records_its_bound_and_peak_load_and_descends_straight(home_rig):
     import dataclasses
 
     from arpa.controller import Controller, ControllerConfig
 
-    twin, camera, calibration = rig
-    for marker in list(twin.markers):
-        twin.remove_marker(marker)
-    twin.move_to(twin.model.home)
-    twin.wait_until_still()
+    twin, camera, calibration = home_rig
     twin.add_marker((0.15, -0.07))
     controller = Controller(twin, camera, calibration, ControllerConfig())
     controller.ready()

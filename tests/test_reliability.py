@@ -22,14 +22,8 @@ from arpa.touch_plan import lift_off
 
 
 @pytest.fixture
-def twin(rig):
-    twin = rig[0]
-    for marker in list(twin.markers):
-        twin.remove_marker(marker)
-    twin.move_to(twin.model.home)
-    twin.wait_until_still()
-    twin.trajectory.clear()
-    return twin
+def twin(home_rig):
+    return home_rig[0]
 
 
 def at_home(twin):

@@ -24,14 +24,6 @@ def test_the_shipped_arms_give_a_range_the_joint_limits_lie_in():
         assert np.all(limits[:, 1] <= arm.servo_range_us[:, 1] + 0.5)
 
 
-def _edited(tmp_path, old, new):
-    text = ARM.source.read_text()
-    assert old in text
-    path = tmp_path / "edited.toml"
-    path.write_text(text.replace(old, new, 1))
-    return path
-
-
 @pytest.mark.parametrize(
     "old, new, message",
     [
@@ -45,9 +37,9 @@ def _edited(tmp_path, old, new):
         ("min_us = [544, 544, 544, 544, 544]", 'min_us = "wide"', r"'min_us' must list 5 pulse widths"),
     ],
 )
-def test_a_bad_servo_range_is_refused_naming_the_field(tmp_path, old, new, message):
+def test_a_bad_servo_range_is_refused_naming_the_field(edited_arm_file, old, new, message):
     with pytest.raises(ArmFileError, match=message):
-        load_arm(_edited(tmp_path, old, new))
+        load_arm(edited_arm_file(old, new))
 
 
 def test_without_a_range_the_joint_limits_must_stay_within_500_to_2500_us(tmp_path):
