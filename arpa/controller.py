@@ -30,8 +30,8 @@ from arpa.path_load import has_stall_torques, load_share
 from arpa.ready import ReadySignal
 from arpa.sag import compensated, resting_tip
 from arpa.states import MAX_TRANSITIONS, TRANSITIONS, Event, State, next_state
-from arpa.touch_correction import correct, shifted
-from arpa.touch_plan import cycle_bound_s, lift_off, plan_touch, return_home_waypoints
+from arpa.touch_correction import LOOK_FRAMES, correct, shifted
+from arpa.touch_plan import cycle_bound_s, lift_off, plan_touch, return_home_waypoints, touch_bound_s
 
 log = logging.getLogger("arpa.controller")
 # The loop's front door: its runner, and (from arpa.acquire and arpa.states) its decisions and state machine.
@@ -113,6 +113,7 @@ class Controller:
             return result
         self._t0 = self.arm.now()
         self._q_start = self.arm.positions()
+        self._look_frames = 0  # camera frames the correction's looks took (the bounds count them)
         self._centre = self._touch_plan = self._planned_xy = None  # nothing from an earlier cycle is used
         state, event = State.IDLE, Event.READY
         try:
@@ -230,6 +231,7 @@ class Controller:
             self._correct(planned, planned.q_touch, self._touch_plan.q_touch, -1)
         result, q_touch = self._result, self.arm.positions()
         result.touch_s = self.arm.now() - self._t0
+        result.touch_bound_s = touch_bound_s(self.model, self._q_start, self._touch_plan, self._frames_s())
         result.q_touch = [float(v) for v in q_touch]
         result.tip_xyz = tuple(float(v) for v in resting_tip(self.model, self._touch_plan, q_touch))
         return Event.ARRIVED
@@ -246,6 +248,7 @@ class Controller:
         settings = (cfg.correction_steps, cfg.correction_tolerance, cfg.expect_sag, came)
         fix = correct(self.arm, self.camera, self.calibration, q_goal, q_start, *settings)
         self._result.correction_steps = (self._result.correction_steps or 0) + fix.steps
+        self._look_frames += LOOK_FRAMES * fix.looks
         plan = shifted(self.model, planned, fix.dq, cfg.joint_clearance)
         if plan is None:
             self._log(f"correction of {np.degrees(fix.dq).round(2).tolist()} deg is unsafe: not applied")
@@ -280,12 +283,15 @@ class Controller:
         self._safe_home(self._result)
         return Event.ARRIVED if self._result.left_at == "home" else Event.FAILED
 
-    def _cycle_bound(self) -> float:
-        """The cycle's lower bound (s): its moves at the limits, the dwell and the acquisition's camera frames
-        (the look at the end of the approach is taken during the move)."""
+    def _frames_s(self) -> float:
+        """Time (s) of the camera frames taken so far this cycle that the arm waited for: the acquisition's
+        and the correction's looks (the look at the end of the approach is taken during the move)."""
         frame_s = float(getattr(self.camera, "frame_period_s", 0.0))
-        fixed = self.config.dwell_s + self.config.frames * frame_s
-        return cycle_bound_s(self.model, self._q_start, self._touch_plan, fixed)
+        return (self.config.frames + self._look_frames) * frame_s
+
+    def _cycle_bound(self) -> float:
+        """The cycle's lower bound (s): its moves at the limits, the dwell and the camera frames."""
+        return cycle_bound_s(self.model, self._q_start, self._touch_plan, self.config.dwell_s + self._frames_s())
 
     def _peak_load(self) -> list[float] | None:
         """Each servo's largest gravity load share of stall torque at the poses the arm reported this

@@ -87,6 +87,7 @@ class CycleResult:
     correction_steps: int | None = None  # steps the camera's correction took (None: not tried)
     tip_xyz: tuple[float, float, float] | None = None  # where the model puts the tip then (m, arpa.sag)
     touch_s: float | None = None
+    touch_bound_s: float | None = None  # ready -> touch at the limits + the camera frames before the touch
     cycle_s: float | None = None
     cycle_bound_s: float | None = None  # the cycle's moves at the limits + dwell + camera frames (touch_plan)
     peak_load: list[float] | None = None  # each servo's largest gravity load / stall torque during the cycle

@@ -92,6 +92,7 @@ def record_of(result: CycleResult, target_xy) -> dict:
         "tip_xyz": None if result.tip_xyz is None else list(result.tip_xyz),
         "error_mm": error_mm,
         "touch_s": result.touch_s,
+        "touch_bound_s": result.touch_bound_s,
         "cycle_s": result.cycle_s,
         "cycle_bound_s": result.cycle_bound_s,
         "peak_load": result.peak_load,

@@ -84,6 +84,11 @@ def shortest_move_s(model: ArmModel, q_from, q_to) -> float:
     return move_duration_ms(a, b, speed_limits_us_s(model), accel_us_s2=accel_limits_us_s2(model)) / 1000
 
 
+def shortest_path_s(model: ArmModel, poses) -> float:
+    """Shortest time (s) along a path of poses (radians): its moves' ``shortest_move_s``, not rounded."""
+    return float(sum(shortest_move_s(model, a, b) for a, b in zip(poses, poses[1:])))
+
+
 def path_time_s(model: ArmModel, poses) -> float:
     """Time (s) the arm takes along a path, each move rounded up to whole servo frames (in whole
     milliseconds, as the motion law counts: 140 ms is 7 frames, not the 8 a float division can give)."""

@@ -13,7 +13,10 @@ horizontal move e at constant height, damped least squares:
 scaled down so that no joint turns more than ``MAX_STEP`` per step and ``MAX_TOTAL`` in all. ``correct``
 looks, steps, and looks again until |e| is under the tolerance or it has taken ``steps`` steps; the last
 step is not moved there but added to the rest of the plan (``shifted``), so the descent that follows
-takes it on its way down, and no time is spent on a move of its own or on a look after it. The marker is
+takes it on its way down, and no time is spent on a move of its own or on a look after it. Each look costs
+``LOOK_FRAMES`` camera frames: a webcam's first frame after a move was partly exposed during it (and its
+readout and transfer lag the exposure), and the shafts trail the command by the servos' lag (band / no-load
+speed, 6-15 ms for this arm's servos); the frame after it is the first to see a still arm. The marker is
 not looked at here: from above it is mostly hidden under the pointer, so its position is the one the camera
 measured before the arm moved (same camera, same calibration).
 """
@@ -35,16 +38,19 @@ from arpa.touch_plan import TouchPlan, clearance
 DAMPING = 0.01  # m: lambda of the damped least squares
 MAX_STEP = math.radians(1.5)  # rad per joint per step
 MAX_TOTAL = math.radians(6.0)  # rad per joint over the whole correction
+LOOK_FRAMES = 2  # camera frames per look: the shafts settle during the first, the second sees the ball
 
 
 @dataclass
 class Correction:
-    """Commanded minus planned angles (n,) rad, steps moved, and the error seen at the last look, before
-    the last step (mm; NaN if the fiducial was not seen whole, and then dq is what the steps before did)."""
+    """Commanded minus planned angles (n,) rad, steps moved, the error seen at the last look, before the
+    last step (mm; NaN if the fiducial was not seen whole, and then dq is what the steps before did), and
+    the looks taken (each ``LOOK_FRAMES`` camera frames)."""
 
     dq: np.ndarray
     steps: int
     error_mm: float
+    looks: int
 
 
 def fiducial_error(model: ArmModel, calibration, q, q_goal, image, sag: bool = True, came=0.0):
@@ -88,11 +94,13 @@ def correct(
     giving a step; every step but the last is moved here, the last is left to the caller's next move (it
     shifts the plan, ``shifted``). sag, came: see fiducial_error."""
     model, q_goal = arm.model, np.asarray(q_goal, dtype=float)
-    q, taken, error = np.array(q_goal if q_start is None else q_start, dtype=float), 0, None
+    q, taken, looks, error = np.array(q_goal if q_start is None else q_start, dtype=float), 0, 0, None
     lo, hi = model.joint_limits.T
     while taken < steps:
-        camera.read()  # one frame's time (1/30 s) for the shafts to settle after the move: not used
+        for _ in range(LOOK_FRAMES - 1):  # the shafts settle meanwhile (module doc): not used
+            camera.read()
         error = fiducial_error(model, calibration, q, q_goal, camera.read(), sag, came)
+        looks += 1
         if error is None or np.linalg.norm(error) < tolerance:
             break
         q = np.clip(
@@ -105,7 +113,7 @@ def correct(
             arm.move_to(q)
             arm.wait_until_still(15.0)
     error_mm = float("nan") if error is None else float(np.linalg.norm(error) * 1000)
-    return Correction(q - q_goal, taken, error_mm)
+    return Correction(q - q_goal, taken, error_mm, looks)
 
 
 def shifted(model: ArmModel, plan: TouchPlan, dq, joint_clearance: float) -> TouchPlan | None:

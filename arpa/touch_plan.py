@@ -26,7 +26,7 @@ import numpy as np
 from arpa.ik import STEEPEST, solve, solve_many
 from arpa.kinematics import joint_frames, tip_position
 from arpa.model import ArmModel
-from arpa.path_load import LOAD_SHARE, fastest_within, shortest_move_s
+from arpa.path_load import LOAD_SHARE, fastest_within, shortest_path_s
 
 SHOULDER, ELBOW, WRIST, POINTER, BASE = 1, 2, 3, 4, 0
 FOLD_FORWARD_LEAN = math.radians(20)  # shoulder lean from home (rad) at or beyond which the arm folds first
@@ -220,4 +220,10 @@ def cycle_bound_s(model: ArmModel, q_start, plan: TouchPlan, fixed_s: float) -> 
     move the shortest at the limits (one joint-space move each way between approach and touch), plus
     fixed_s (the dwell and the camera frames)."""
     poses = [q_start, plan.q_approach, plan.q_touch, plan.q_approach, model.home]
-    return float(sum(shortest_move_s(model, a, b) for a, b in zip(poses, poses[1:])) + fixed_s)
+    return shortest_path_s(model, poses) + fixed_s
+
+
+def touch_bound_s(model: ArmModel, q_start, plan: TouchPlan, fixed_s: float) -> float:
+    """Lower bound (s) of the cycle's first part, ready -> touch: start -> approach pose -> touch at the
+    limits (as ``cycle_bound_s``), plus fixed_s (the camera frames before the touch)."""
+    return shortest_path_s(model, [q_start, plan.q_approach, plan.q_touch]) + fixed_s

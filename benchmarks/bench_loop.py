@@ -8,7 +8,10 @@ and bearing in even steps), at least 50. Per rule it prints the median and worst
 (``cycle_bound_s``: the cycle's moves at the speed and acceleration limits + dwell + camera frames), the
 median and 95th percentile touch time (ready -> touch) and cycle time (simulated s), planning time (wall
 ms), the touch error (modelled tip to the marker's true centre, median / p95 / max mm), and each servo's
-largest gravity load as a share of its stall torque over all cycles.
+largest gravity load as a share of its stall torque over all cycles. ``touch/bound`` is the median of
+``touch_s / touch_bound_s`` (ready -> touch over its moves at the limits and its camera frames). The last
+rows are the default loop without one of the touch's costs each: no look above the marker, 3 acquisition
+frames instead of 5, a 1.5 cm descent instead of 2.
 Run: .venv/bin/python benchmarks/bench_loop.py [N]
 """
 
@@ -60,14 +63,19 @@ def main(n: int = 50):
     )
     print(
         f"{'rule':7s} {'ok':>6s} {'ratio med/max':>14s} {'touch_s med/p95':>16s} {'cycle_s med/p95':>16s} "
-        f"{'bound_s med':>11s} {'plan_ms med':>11s} {'error_mm med/p95/max':>20s}  "
+        f"{'bound_s med':>11s} {'touch/bound':>11s} {'plan_ms med':>11s} {'error_mm med/p95/max':>20s}  "
         "peak load / stall per joint (base first)"
     )
     rows = [(r, ControllerConfig(home_rule=r)) for r in ("torque", "2018", "direct")]
-    for rule, config in [*rows, ("no look", ControllerConfig(correction_steps=0))]:
+    options = [  # the default loop less one cost of the touch time each (README, "Performance")
+        ("no look", ControllerConfig(correction_steps=0)),
+        ("3 frames", ControllerConfig(frames=3)),
+        ("1.5 cm", ControllerConfig(approach_height=0.015)),
+    ]
+    for rule, config in [*rows, *options]:
         out = run_demo(targets=targets, config=config, out_dir="out/bench_loop", log=lambda *a: None)
         rec = [r for r in out.records if r["ok"]]
-        keys = ("touch_s", "cycle_s", "cycle_bound_s", "plan_ms", "error_mm")
+        keys = ("touch_s", "touch_bound_s", "cycle_s", "cycle_bound_s", "plan_ms", "error_mm")
         pick = {k: np.array([r[k] for r in rec]) for k in keys}
         errors = pick["error_mm"]
         ratio = pick["cycle_s"] / pick["cycle_bound_s"]
@@ -79,7 +87,7 @@ def main(n: int = 50):
         print(
             f"{rule:7s} {len(rec):>3d}/{len(out.records):<2d} {np.median(ratio):>7.2f} / {ratio.max():4.2f} "
             f"{fmt('touch_s', 2):>16s} {fmt('cycle_s', 2):>16s} {np.median(pick['cycle_bound_s']):>11.2f} "
-            f"{np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
+            f"{np.median(pick['touch_s'] / pick['touch_bound_s']):>11.2f} {np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
             f"{np.percentile(errors, 95):4.2f} / {errors.max():4.2f}  {' '.join(f'{v:.0%}' for v in peak)}"
         )
 

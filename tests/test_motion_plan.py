@@ -15,6 +15,7 @@ from arpa.path_load import (
     load_share,
     path_time_s,
     peak_share,
+    shortest_move_s,
     stall_torques,
 )
 from arpa.statics import gravity_torques
@@ -25,8 +26,8 @@ from arpa.touch_plan import (
     line_deviation,
     plan_touch,
     return_home_waypoints,
-    shortest_move_s,
     straight_line,
+    touch_bound_s,
 )
 from arpa.urdf import link_masses
 
@@ -117,6 +118,8 @@ def test_the_cycle_bound_is_the_four_moves_at_the_limits_plus_the_fixed_time():
     ]
     want = sum(shortest_move_s(ARM, a, b) for a, b in moves) + 0.7
     assert cycle_bound_s(ARM, ARM.home, plan, 0.7) == pytest.approx(want)
+    first_two = sum(shortest_move_s(ARM, a, b) for a, b in moves[:2])
+    assert touch_bound_s(ARM, ARM.home, plan, 0.2) == pytest.approx(first_two + 0.2)
     # each move's time is the law's: about the largest joint angle at 150 deg/s plus one ramp
     biggest = np.degrees(np.abs(plan.q_approach - ARM.home)).max()
     assert biggest / 150 < shortest_move_s(ARM, ARM.home, plan.q_approach) < biggest / 150 + 0.11
@@ -138,6 +141,11 @@ def test_a_cycle_records_its_bound_and_peak_load_and_descends_straight(home_rig)
     result = controller.run_cycle(timeout=1)
     assert result.ok, result.reason
     assert result.cycle_bound_s <= result.cycle_s <= 1.3 * result.cycle_bound_s
+    # ready -> touch: its two moves at the limits, the acquisition's 5 frames and the look's 2 (30 fps)
+    assert result.correction_steps == 0  # the exact twin: one look, no step
+    plan = plan_touch(ARM, result.detected_xy, ARM.home)
+    assert result.touch_bound_s == pytest.approx(touch_bound_s(ARM, ARM.home, plan, 7 / 30), abs=1e-3)
+    assert result.touch_bound_s <= result.touch_s <= result.touch_bound_s + 0.06
     assert len(result.peak_load) == 5 and max(result.peak_load) <= LOAD_SHARE
     traj = twin.trajectory
     q = traj.q[traj.t >= t0]
