@@ -291,7 +291,9 @@ class Controller:
 
     def _cycle_bound(self) -> float:
         """The cycle's lower bound (s): its moves at the limits, the dwell and the camera frames."""
-        return cycle_bound_s(self.model, self._q_start, self._touch_plan, self.config.dwell_s + self._frames_s())
+        return cycle_bound_s(
+            self.model, self._q_start, self._touch_plan, self.config.dwell_s + self._frames_s()
+        )
 
     def _peak_load(self) -> list[float] | None:
         """Each servo's largest gravity load share of stall torque at the poses the arm reported this

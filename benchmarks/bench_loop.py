@@ -79,6 +79,7 @@ def main(n: int = 50):
         pick = {k: np.array([r[k] for r in rec]) for k in keys}
         errors = pick["error_mm"]
         ratio = pick["cycle_s"] / pick["cycle_bound_s"]
+        touch_ratio = pick["touch_s"] / pick["touch_bound_s"]
         peak = np.max([r["peak_load"] for r in rec], axis=0)
 
         def fmt(k, digits, pick=pick):
@@ -87,7 +88,7 @@ def main(n: int = 50):
         print(
             f"{rule:7s} {len(rec):>3d}/{len(out.records):<2d} {np.median(ratio):>7.2f} / {ratio.max():4.2f} "
             f"{fmt('touch_s', 2):>16s} {fmt('cycle_s', 2):>16s} {np.median(pick['cycle_bound_s']):>11.2f} "
-            f"{np.median(pick['touch_s'] / pick['touch_bound_s']):>11.2f} {np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
+            f"{np.median(touch_ratio):>11.2f} {np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
             f"{np.percentile(errors, 95):4.2f} / {errors.max():4.2f}  {' '.join(f'{v:.0%}' for v in peak)}"
         )
 
