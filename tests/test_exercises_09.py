@@ -60,6 +60,17 @@ def test_jacobian_column_names_the_mistake(judge, wrong, kind):
     assert not passed and kind in printed, printed
 
 
+def classic_dh_column(arm, q, i):
+    frames = joint_frames(arm, q)
+    z, origin = (frames[i - 1, :3, 2], frames[i - 1, :3, 3]) if i else (np.array([0, 0, 1.0]), np.zeros(3))
+    return np.concatenate([np.cross(z, frames[-1, :3, 3] - origin), z])
+
+
+def test_the_classic_dh_habit_is_named(judge):
+    passed, printed = judge(check.jacobian_column, classic_dh_column, leaks=column_leaks())
+    assert not passed and "classic D-H" in printed, printed
+
+
 def test_the_base_z_mistake_is_named(judge):
     def base_axis(arm, q, i):
         frames = joint_frames(arm, q)
@@ -100,7 +111,13 @@ def at_the_tip(arm, q, masses):
         (lambda arm, q, masses: -good_torques(arm, q, masses), "the torque gravity puts on each joint"),
         (lambda arm, q, masses: good_torques(arm, q, masses) / 9.81, "a mass is not a force"),
         (at_the_tip, "its own point"),
-        (lambda arm, q, masses: good_torques(arm, q, masses[:1]), "wrong at"),
+        (lambda arm, q, masses: good_torques(arm, q, masses[:1]), "masses are left out"),
+        (lambda arm, q, masses: good_torques(arm, q, masses) * 1.01, "wrong at"),
+        (lambda arm, q, masses: good_torques(arm, q, [(k, 0 * p, m) for k, p, m in masses]), "origin"),
+        (
+            lambda arm, q, masses: good_torques(arm, q, [x for x in masses if x[0] < arm.n_joints]),
+            "masses are left out",
+        ),
     ],
 )
 def test_holding_torques_names_the_mistake(judge, wrong, kind):

@@ -57,6 +57,19 @@ def timing_floats(start_us, target_us, speed_us_s, accel_us_s2):
     return 2000 * math.sqrt(area), 1000 * math.sqrt(area)
 
 
+def timing_no_abs(start_us, target_us, speed_us_s, accel_us_s2):
+    d = target_us - start_us
+    cruise = int(np.max((d * 1000 + speed_us_s - 1) // speed_us_s))
+    area = int(np.max((d * 1_000_000 + accel_us_s2 - 1) // accel_us_s2))
+    if area <= 0:  # every joint moving down
+        return cruise, 0
+    ramp = (area + cruise - 1) // cruise
+    if ramp > cruise:
+        ramp = math.isqrt(area - 1) + 1
+        cruise = ramp
+    return cruise + ramp, ramp
+
+
 def timing_leaks():
     return leaked([move_timing_ms(*args) for _, args in check.timing_cases(rng_for("11", "synced_timing"))])
 
@@ -72,6 +85,7 @@ def test_synced_timing_accepts_the_shared_trapezoid(judge):
         (timing_own, "each joint's own"),
         (timing_no_triangle, "triangle"),
         (timing_floats, "fractions of a millisecond"),
+        (timing_no_abs, "|target - start|"),
         (lambda s, t, v, a: [timing_right(s, t, v, a)] * 5, "not one per joint"),
     ],
 )
@@ -112,6 +126,18 @@ def scaling_half_ramp(duration_ms, ramp_ms, elapsed_ms):
     return scaling_right(duration_ms, ramp_ms, elapsed_ms)
 
 
+def scaling_whole(duration_ms, ramp_ms, elapsed_ms):
+    t, total, r = elapsed_ms, duration_ms, ramp_ms
+    if t >= total:
+        return 1
+    u = total - r
+    if t < r:
+        return t**2 // (2 * r * u)
+    if t <= u:
+        return (2 * t - r) // (2 * u)
+    return 1 - (total - t) ** 2 // (2 * r * u)
+
+
 def scaling_leaks():
     cases = check.scaling_cases(rng_for("11", "time_scaling"))
     return leaked([check.scaling_reference(*args) for _, args in cases[:8]])
@@ -128,6 +154,7 @@ def test_time_scaling_accepts_the_three_phases(judge):
         (scaling_constant, "constant speed"),
         (scaling_half_ramp, "half a ramp"),
         (scaling_unclamped, ": right at"),
+        (scaling_whole, "0 or 1"),
         (lambda T, r, t: np.array([scaling_right(T, r, t)] * 2), "one number"),
     ],
 )

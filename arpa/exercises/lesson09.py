@@ -11,6 +11,7 @@ shown.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -52,6 +53,13 @@ def _column_from(arm, q, i, frame: int, sign: float = 1.0, axis=None, lever_from
     return np.concatenate([sign * np.cross(z, lever), z])
 
 
+def _classic_column(arm, q, i):
+    """The column of classic D-H's habit, joint i about z_{i-1}, the base frame's for joint 0 (feedback)."""
+    if i > 0:
+        return _column_from(arm, q, i, i - 1)
+    return _column_from(arm, q, i, -1, axis=[0.0, 0.0, 1.0], lever_from_origin=False)
+
+
 COLUMN_MISTAKES = [
     (
         lambda arm, q, i: _column_from(arm, q, i, i, sign=-1.0),
@@ -67,6 +75,12 @@ COLUMN_MISTAKES = [
         lambda arm, q, i: _column_from(arm, q, i, i - 1),
         "that is the previous joint's frame: joint_frames(arm, q)[0] is frame 1, so joint i (from 0) is "
         "index i",
+    ),
+    (
+        _classic_column,
+        "that is classic D-H's habit, joint i about z_(i-1) of the frame before it; the course's frames are "
+        "Craig's modified D-H (lesson 03), where frame i sits on joint i and z_i is its axis: index i of "
+        "joint_frames(arm, q) for joint i counted from 0",
     ),
     (
         lambda arm, q, i: _column_from(arm, q, i, i, axis=[0.0, 0.0, 1.0]),
@@ -115,12 +129,19 @@ def mass_cases() -> list[tuple[ArmModel, np.ndarray, list]]:
     return cases
 
 
-def torques_with(arm, q, masses, g=GRAVITY, sign=1.0, at_tip=False) -> np.ndarray:
+def torques_with(arm, q, masses, g=GRAVITY, sign=1.0, at_tip=False, at_origin=False) -> np.ndarray:
     """Holding torques (n,) N m computed the way a mistake computes them (for the feedback only)."""
     forces = [
-        (arm.n_joints if at_tip else k, np.zeros(3) if at_tip else p, m * np.asarray(g)) for k, p, m in masses
+        (arm.n_joints if at_tip else k, np.zeros(3) if at_tip or at_origin else p, m * np.asarray(g))
+        for k, p, m in masses
     ]
     return sign * torques_for_forces(arm, q, forces)
+
+
+def some_left_out(arm, q, masses) -> list[np.ndarray]:
+    """The holding torques of every part of the masses, none and all included (for the feedback only)."""
+    parts = [c for k in range(len(masses) + 1) for c in itertools.combinations(masses, k)]
+    return [torques_with(arm, q, list(part)) for part in parts]
 
 
 MASS_MISTAKES = [
@@ -136,6 +157,11 @@ MASS_MISTAKES = [
     (
         lambda arm, q, m: torques_with(arm, q, m, at_tip=True),
         "each mass pulls at its own point: use that point's Jacobian (point_jacobian), not the tip's",
+    ),
+    (
+        lambda arm, q, m: torques_with(arm, q, m, at_origin=True),
+        "each mass pulls at its own point p, given in its link's frame (for the arm's own links, the centre "
+        "of mass), not at the link frame's origin: pass p to point_jacobian",
     ),
 ]
 
@@ -153,6 +179,13 @@ def holding_torques(student):
     if all(good):
         return
     message = explained(MASS_MISTAKES, cases, got, lambda g, w: close(g, w, TOL))
+    parts = [some_left_out(*case) for case in cases]  # right, or some masses short (not all at every pose)
+    short = all(any(close(g, c, TOL) for c in cs) for g, cs in zip(got, parts))
+    if message is None and short and any(np.any(g) for g in got):
+        message = (
+            "at some poses masses are left out: every (link, point, mass) in masses pulls, the arm's own "
+            "links from 0 (the base's, which holds no joint up) to n (the pointer's) and any extra load"
+        )
     raise Wrong(message or wrong_at(cases, good, "the torques"))
 
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from arpa.exercises.core import Wrong, call, exercise, rng_for, wrong_at
+from arpa.exercises.core import Wrong, call, exercise, explained, rng_for, wrong_at
 from arpa.kinematics import tip_position
 from arpa.model import load_arm
 from arpa.motion import move_timing_ms, scaling_fraction
@@ -23,10 +23,11 @@ N_JOINTS = 5
 
 
 def first_mistake(got, cases, mistakes, same) -> None:
-    """Raise Wrong with the message of the first mistake whose answers equal got on every case."""
-    for mistake, message in mistakes:
-        if all(same(g, mistake(*args)) for g, (_, args) in zip(got, cases)):
-            raise Wrong(message)
+    """Raise Wrong with the message of the first mistake whose answers equal got on every tagged case
+    (``arpa.exercises.core.explained``)."""
+    message = explained(mistakes, [args for _, args in cases], got, same)
+    if message is not None:
+        raise Wrong(message)
 
 
 def where_wrong(good, cases, what: str) -> Wrong:
@@ -86,6 +87,13 @@ def rounded_down(start, target, speed, accel):
     return cruise + ramp, ramp
 
 
+def signed_distances(start, target, speed, accel):
+    """Mistake model: D = target - start without abs, so a joint moving down counts for nothing; None
+    (any answer) when no joint moves up: what the formulas give then depends on how they are written."""
+    d = np.asarray(target) - start
+    return move_timing_ms(np.zeros_like(d), np.maximum(d, 0), speed, accel) if np.any(d > 0) else None
+
+
 def speed_over_accel(start, target, speed, accel):
     """Mistake model: the ramp of the slowest joint reaching its own speed limit, v / a."""
     d = np.abs(np.asarray(target) - start)
@@ -107,6 +115,11 @@ TIMING_MISTAKES = [
         "speed, and the move is a triangle, ramp = ceil(sqrt(A))",
     ),
     (rounded_down, "rounded down: round U, A, the ramp and the square root up, or a joint exceeds a limit"),
+    (
+        signed_distances,
+        "a joint moving down (target below start) is timed as if it did not move: the time depends on the "
+        "distance |target - start|",
+    ),
     (
         speed_over_accel,
         "ramp = v / a is the time one joint needs to reach its own speed limit; with one shared time scaling "
@@ -130,7 +143,7 @@ def synced_timing(student):
     good = [g == tuple(map(float, move_timing_ms(*args))) for g, (_, args) in zip(got, cases)]
     if all(good):
         return
-    first_mistake(got, cases, TIMING_MISTAKES, lambda g, m: np.allclose(g, m, rtol=0, atol=1e-9))
+    first_mistake(got, cases, TIMING_MISTAKES, lambda g, m: m is None or np.allclose(g, m, rtol=0, atol=1e-9))
     if not all(v == round(v) for g in got for v in g):
         raise Wrong("the times have fractions of a millisecond: the firmware rounds them up to whole ms")
     raise where_wrong(good, cases, "the timing")
@@ -218,6 +231,15 @@ SCALING_MISTAKES = [
     (
         piecewise(right_acc, right_cruise, right_dec, clamp=False),
         "after the end of the move s must stay 1: the joints stay at the target",
+    ),
+    (
+        piecewise(
+            lambda t, total, r, u: t * t // (2 * r * u),
+            lambda t, total, r, u: (2 * t - r) // (2 * u),
+            lambda t, total, r, u: 1 - (total - t) ** 2 // (2 * r * u),
+        ),
+        "s comes out 0 or 1: // rounds the share down to a whole number; s is a fraction, n / m (the "
+        "firmware keeps n and m apart and divides the pulse change by m, but s itself is n / m)",
     ),
 ]
 
