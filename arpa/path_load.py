@@ -22,6 +22,7 @@ from arpa.kinematics import joint_frames
 from arpa.model import ArmModel
 from arpa.motion import FRAME_MS, FRAME_S, move_duration_ms
 from arpa.motion_limits import accel_limits_us_s2, speed_limits_us_s
+from arpa.servo_model import servo_specs
 from arpa.statics import gravity_torques
 from arpa.urdf import link_masses
 
@@ -34,14 +35,8 @@ def has_stall_torques(model: ArmModel) -> bool:
 
 
 def stall_torques(model: ArmModel) -> np.ndarray:
-    """Each joint's servo stall torque (n,) N m, from the arm file's servo datasheets."""
-    specs = model.servo_datasheets
-    missing = sorted({s.model for s in model.servos} - set(specs))
-    if missing:
-        raise ValueError(
-            f"arm {model.name!r}: no [servo_datasheet] for {missing}: the load needs stall torques"
-        )
-    return np.array([specs[s.model].stall_torque_nm for s in model.servos])
+    """Each joint's servo stall torque (n,) N m, from the arm file's servo datasheets (``servo_specs``)."""
+    return np.array([spec.stall_torque_nm for spec in servo_specs(model)])
 
 
 def inertia_about_joints(model: ArmModel, q) -> np.ndarray:

@@ -104,7 +104,8 @@ def servo_specs(arm: ArmModel) -> list[ServoSpec]:
     if missing:
         raise ValueError(
             f'arm {arm.name!r} has no [servo_datasheet."<model>"] for: {", ".join(missing)}; add one per '
-            "servo model (see arpa/arms/arpa2018.toml), or use the exact twin (servo_errors=None)"
+            "servo model (see arpa/arms/arpa2018.toml): without them the servos' loads are unknown and the "
+            "twin can only be exact (servo_errors=None)"
         )
     return [arm.servo_datasheets[s.model] for s in arm.servos]
 

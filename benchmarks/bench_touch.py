@@ -26,7 +26,7 @@ from arpa.camera import TwinCamera
 from arpa.controller import Controller, ControllerConfig, State
 from arpa.demo import REFERENCE_XY, calibrate_in_twin, random_reachable_targets
 from arpa.model import load_arm
-from arpa.servo_model import servo_specs
+from arpa.path_load import stall_torques
 from arpa.sim import Twin
 from arpa.statics import gravity_torques
 
@@ -48,7 +48,7 @@ def touch_errors(twin, camera, table, model, targets, correct: bool):
         errors.append(1000 * np.hypot(*(tips[-1][:2] - xy)) if ok else np.nan)
         twin.remove_marker(marker)
     shafts = np.asarray(twin.shaft_trajectory.q[start:])
-    stall = np.array([spec.stall_torque_nm for spec in servo_specs(model)])
+    stall = stall_torques(model)
     return errors, np.abs(gravity_torques(model, shafts)).max(axis=0) / stall
 
 
