@@ -179,10 +179,15 @@ def test_a_datasheet_without_a_source_is_refused():
         parse_arm(arm_data(source=""))
 
 
-def test_an_arm_without_datasheets_loads_but_has_no_servo_model():
+def test_an_arm_without_datasheets_loads_but_has_no_servo_model_and_no_loads():
+    from arpa.path_load import has_stall_torques, stall_torques
+
     arm = dataclasses.replace(ARM, servo_datasheets={})
     with pytest.raises(ValueError, match="servo_datasheet.*base_yaw"):
         ServoModel(arm, ServoErrors.none(N))
+    assert not has_stall_torques(arm)
+    with pytest.raises(ValueError, match="servo_datasheet.*base_yaw.*loads are unknown"):
+        stall_torques(arm)
 
 
 def test_the_twin_keeps_the_law_as_its_belief_and_shows_the_modelled_shaft():
