@@ -9,7 +9,7 @@ import pytest
 from arpa.exercises import lesson04 as check
 from arpa.ik import planar
 
-# Exercise 4.1: the base yaw with the lateral offset.
+# Exercise 4.2: the base yaw with the lateral offset.
 
 
 def good_yaw(x, y, e):
@@ -68,7 +68,7 @@ def test_base_yaw_names_atan_behind_the_base(judge):
     assert not passed and "use atan2" in printed
 
 
-# Exercise 4.2: the elbow from the law of cosines.
+# Exercise 4.3: the elbow from the law of cosines.
 
 
 def good_elbow(L1, L2, r, h):
@@ -140,7 +140,7 @@ def test_elbow_names_atan_behind_the_shoulder(judge):
     assert not passed and "atan(h / r)" in printed
 
 
-# Exercise 4.3: the relaxed posture's cubic.
+# Exercise 4.1: the relaxed posture's cubic.
 
 
 def good_cubic(L1, L2, L3, L4):

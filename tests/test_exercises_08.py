@@ -171,7 +171,7 @@ def test_acquisition_is_also_judged_inside_the_controller(judge):
     assert frames_seen == {False, True}
 
 
-# -- 8.4 next_state -----------------------------------------------------------------------------------
+# -- 8.3 next_state -----------------------------------------------------------------------------------
 def changed(**rules):
     """The tested transitions with some changed: rules maps 'STATE_EVENT' to the State to go to."""
 

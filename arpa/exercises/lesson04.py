@@ -50,7 +50,7 @@ def refusal_mistake(student, args, what: str) -> str | None:
     return None
 
 
-# Exercise 4.1: the base yaw with the lateral offset.
+# Exercise 4.2: the base yaw with the lateral offset.
 
 
 def offset_arm(e: float) -> planar.PlanarArm:
@@ -143,7 +143,7 @@ def base_yaw(student):
             raise Wrong(why)
 
 
-# Exercise 4.2: the elbow from the law of cosines.
+# Exercise 4.3: the elbow from the law of cosines.
 
 
 def tested_elbow(L1, L2, r, h):
@@ -244,7 +244,7 @@ def elbow(student):
             raise Wrong(why)
 
 
-# Exercise 4.3: the relaxed posture's cubic in c = cos(beta).
+# Exercise 4.1: the relaxed posture's cubic in c = cos(beta).
 
 
 def cubic_cases() -> list[tuple[float, ...]]:

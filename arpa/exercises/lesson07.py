@@ -254,7 +254,7 @@ def frame_pulses(student):
     check_pulses(student, ends, END_MISTAKES)
 
 
-# --- exercise 7.4: tracking error, frames matched by their number after each command -----------------
+# --- exercise 7.3: tracking error, frames matched by their number after each command -----------------
 
 
 def recorded(rng: np.random.Generator, lengths, at_sample: int | None = None) -> tuple[Trajectory, list]:

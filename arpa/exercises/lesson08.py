@@ -185,7 +185,7 @@ def acquisition(student):
             )
 
 
-# -- exercise 8.4: the state machine -------------------------------------------------------------------
+# -- exercise 8.3: the state machine -------------------------------------------------------------------
 HAPPY = {
     State.IDLE: "the ready signal starts a cycle by looking at the table through the camera",
     State.ACQUIRE: "once one steady marker is seen, the next step works out the joint angles and checks "
