@@ -1,8 +1,13 @@
-"""The acquire step's decisions: what one camera frame shows, and whether the frames of one look show one
-steady marker. Markers are ``arpa.vision.Marker``s (pixels), largest first; ``config`` is the controller's
-``ControllerConfig`` (its ``min_found_fraction``, ``max_spread_px`` and ``ambiguity_area_ratio``)."""
+"""The acquire step: what one camera frame shows, whether the frames of one look show one steady marker,
+and how many frames to look at (``look``). Markers are ``arpa.vision.Marker``s (pixels), largest first;
+``config`` is the controller's ``ControllerConfig`` (its ``frames``, ``early_frames``, ``min_found_fraction``,
+``max_spread_px`` and ``ambiguity_area_ratio``)."""
 
 from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,6 +33,13 @@ def spread_px(centres) -> float:
     """How far a marker's centre (u, v) wandered over frames, in pixels: the larger standard deviation of the
     u and the v values (numpy's, over all k frames)."""
     return float(np.max(np.std(np.asarray(centres, dtype=float).reshape(-1, 2), axis=0)))
+
+
+def drift_spread_px(max_spread_px: float, k: int, n: int) -> float:
+    """The spread (px) that k frames show of a marker drifting at the speed that shows max_spread_px over n
+    frames: the standard deviation of k equally spaced positions is their step times sqrt((k^2 - 1) / 12).
+    So judging the first k frames at this spread lets no faster drift through than judging all n."""
+    return max_spread_px * math.sqrt((k * k - 1) / (n * n - 1)) if n > 1 else max_spread_px
 
 
 def acquisition(markers_per_frame, config) -> str:
@@ -66,3 +78,32 @@ def refusal(verdict: str, markers_per_frame, config) -> str:
         spread = spread_px(one_marker_centres(markers_per_frame, ratio))
         return f"the marker is not steady ({spread:.1f} px spread over {n} frames): let it lie still"
     raise ValueError(f"an acquisition verdict is 'found', 'none', 'several' or 'unsteady', not {verdict!r}")
+
+
+@dataclass
+class Look:
+    """The acquire step's frames, their markers (per frame), the verdict on them, and the wall time (s)
+    spent waiting for the frames."""
+
+    frames: list
+    markers: list
+    verdict: str
+    capture_s: float
+
+
+def look(read, detect, judge, config) -> Look:
+    """Read config.early_frames frames (read() -> image; detect(image) -> markers) and judge them
+    (judge(markers_per_frame, config) -> verdict, e.g. ``acquisition``) at ``drift_spread_px``; unless that
+    says "found", read the rest of config.frames and judge them all at config's own spread."""
+    early, frames, markers, capture_s = min(config.early_frames, config.frames), [], [], 0.0
+    spread = drift_spread_px(config.max_spread_px, early, config.frames)
+    for n, rules in ((early, replace(config, max_spread_px=spread)), (config.frames - early, config)):
+        for _ in range(n):
+            t = time.perf_counter()
+            frames.append(read())
+            capture_s += time.perf_counter() - t
+            markers.append(detect(frames[-1]))
+        verdict = judge(markers, rules)
+        if verdict == "found" or len(frames) == config.frames:
+            break
+    return Look(frames, markers, verdict, capture_s)

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from arpa.acquire import acquisition, one_marker_centres, refusal, sighting, spread_px
+from arpa.acquire import acquisition, look, one_marker_centres, refusal, sighting, spread_px
 from arpa.arm_interface import ArmInterface
 from arpa.cycle import CONFIG_RANGES, ControllerConfig, CycleResult
 from arpa.interrupts import as_interrupted
@@ -35,23 +35,9 @@ from arpa.touch_plan import cycle_bound_s, lift_off, plan_touch, return_home_way
 
 log = logging.getLogger("arpa.controller")
 # The loop's front door: its runner, and (from arpa.acquire and arpa.states) its decisions and state machine.
-__all__ = [
-    "Controller",
-    "ControllerConfig",
-    "CycleResult",
-    "Refused",
-    "CONFIG_RANGES",
-    "acquisition",
-    "one_marker_centres",
-    "refusal",
-    "sighting",
-    "spread_px",
-    "Event",
-    "State",
-    "TRANSITIONS",
-    "MAX_TRANSITIONS",
-    "next_state",
-]
+__all__ = ["Controller", "ControllerConfig", "CycleResult", "Refused", "CONFIG_RANGES", "Event", "State"]
+__all__ += ["acquisition", "one_marker_centres", "refusal", "sighting", "spread_px"]
+__all__ += ["TRANSITIONS", "MAX_TRANSITIONS", "next_state"]
 
 
 class Refused(Exception):
@@ -113,7 +99,7 @@ class Controller:
             return result
         self._t0 = self.arm.now()
         self._q_start = self.arm.positions()
-        self._look_frames = 0  # camera frames the correction's looks took (the bounds count them)
+        self._acquired_frames = self._look_frames = 0  # camera frames the acquisition and the looks took
         self._centre = self._touch_plan = self._planned_xy = None  # nothing from an earlier cycle is used
         state, event = State.IDLE, Event.READY
         try:
@@ -165,22 +151,20 @@ class Controller:
 
     # -- states ---------------------------------------------------------------------------------
     def _acquire(self) -> Event:
-        """Look at config.frames frames: FOUND (the marker's median centre kept for the plan) or Refused."""
-        start, capture_s, frames = time.perf_counter(), 0.0, []
-        for _ in range(self.config.frames):
-            t = time.perf_counter()
-            frames.append(self.camera.read())
-            capture_s += time.perf_counter() - t
-        markers = [self.detect(frame) for frame in frames]
+        """Look at up to config.frames frames (``arpa.acquire.look``): FOUND (the marker's median centre kept
+        for the plan) or Refused."""
+        cfg, start = self.config, time.perf_counter()
+        seen = look(self.camera.read, self.detect, self.acquisition, cfg)
+        frames, markers = seen.frames, seen.markers
+        self._acquired_frames = len(frames)
         self.last_frame, self.last_markers = frames[-1], markers[-1]
-        verdict = self.acquisition(markers, self.config)
-        if verdict != "found":
-            raise Refused(refusal(verdict, markers, self.config))
-        centres = one_marker_centres(markers, self.config.ambiguity_area_ratio)
+        if seen.verdict != "found":
+            raise Refused(refusal(seen.verdict, markers, cfg))
+        centres = one_marker_centres(markers, cfg.ambiguity_area_ratio)
         if len(centres) == 0:
             raise ValueError("the acquisition said 'found', but no frame shows exactly one marker")
         self._centre = np.median(centres, axis=0)
-        self._plan_clock = start + capture_s  # planning time counts detection and IK, not the camera's frames
+        self._plan_clock = start + seen.capture_s  # planning time counts detection and IK, not the frames
         u, v = self._centre
         self._log(f"marker at pixel ({u:.1f}, {v:.1f}) in {len(centres)} of {len(frames)} frames")
         return Event.FOUND
@@ -287,7 +271,7 @@ class Controller:
         """Time (s) of the camera frames taken so far this cycle that the arm waited for: the acquisition's
         and the correction's looks (the look at the end of the approach is taken during the move)."""
         frame_s = float(getattr(self.camera, "frame_period_s", 0.0))
-        return (self.config.frames + self._look_frames) * frame_s
+        return (self._acquired_frames + self._look_frames) * frame_s
 
     def _cycle_bound(self) -> float:
         """The cycle's lower bound (s): its moves at the limits, the dwell and the camera frames."""

@@ -13,7 +13,8 @@ from arpa.touch_plan import HOME_RULES
 class ControllerConfig:
     """Settings of one cycle. Lengths in metres, times in seconds of the arm's clock."""
 
-    frames: int = 5  # frames looked at to acquire the marker
+    frames: int = 5  # frames looked at to acquire the marker, at the most
+    early_frames: int = 3  # enough when they show one steady marker (arpa.acquire.drift_spread_px)
     min_found_fraction: float = 0.8  # the marker must be in at least this share of them
     max_spread_px: float = 2.0  # and move less than this (standard deviation of its centre)
     ambiguity_area_ratio: float = 0.5  # a second blob this large (relative) makes the frame ambiguous
@@ -59,6 +60,7 @@ class ControllerConfig:
 CORRECTION_AT = ("above", "touch", "both")
 CONFIG_RANGES = {  # setting: ((lowest, highest), whole number?) in the units of ControllerConfig
     "frames": ((1, 100), True),
+    "early_frames": ((1, 100), True),
     "min_found_fraction": ((0.0, 1.0), False),
     "max_spread_px": ((0.0, 100.0), False),
     "ambiguity_area_ratio": ((0.0, 1.0), False),

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+from arpa.acquire import drift_spread_px, look
 from arpa.controller import (
     Controller,
     ControllerConfig,
@@ -137,7 +138,7 @@ def test_a_marker_moved_during_the_approach_aborts_and_goes_home(twin_controller
 
 def test_a_failure_mid_cycle_brings_the_arm_home(twin_controller, rig):
     twin, controller = twin_controller
-    controller.camera = FailingCamera(rig[1], controller.config.frames)  # dies at the look from above
+    controller.camera = FailingCamera(rig[1], controller.config.early_frames)  # dies at the look from above
     twin.add_marker((0.12, 0.04))
     result = cycle(controller)
     assert result.error and result.moved and "camera unplugged" in result.reason
@@ -276,6 +277,41 @@ def test_acquisition_verdicts_follow_the_shares_of_frames():
     assert acquisition(wobbly, config) == "unsteady"
     with pytest.raises(ValueError, match="at least one frame"):
         acquisition([], config)
+
+
+def test_three_clean_frames_are_enough_and_any_doubt_reads_all_five():
+    config = ControllerConfig()  # 3 frames early, else 5
+    one = [blob(200)]
+    reads = []
+
+    def judged(markers_per_frame):
+        reads.clear()
+        camera = iter(range(len(markers_per_frame)))
+        return look(
+            lambda: reads.append(1) or next(camera), lambda k: markers_per_frame[k], acquisition, config
+        )
+
+    seen = judged([one] * 5)
+    assert (seen.verdict, len(seen.frames), len(reads)) == ("found", 3, 3)
+    seen = judged([one, [], one, one, one])  # a frame without it: the five vote, 4 of 5
+    assert (seen.verdict, len(seen.frames)) == ("found", 5)
+    seen = judged([one, [], one, [], one])
+    assert (seen.verdict, len(seen.frames)) == ("none", 5)
+    # jitter of +-1.5 px: 1.41 px of spread over 3 frames, over their 1.15 px (drift_spread_px), so all
+    # five are judged: 1.47 px, under 2 px
+    jitter = [[blob(200, (320.0 + 1.5 * (-1) ** k, 240.0))] for k in range(5)]
+    assert (judged(jitter).verdict, len(reads)) == ("found", 5)
+    # a drift is judged alike either way: 1.2 px a frame passes on three, 1.5 px a frame fails on five
+    slow, fast = ([[blob(200, (320.0 + v * k, 240.0))] for k in range(5)] for v in (1.2, 1.5))
+    assert (judged(slow).verdict, len(reads)) == ("found", 3)
+    assert (judged(fast).verdict, len(reads)) == ("unsteady", 5)
+
+
+def test_the_early_spread_lets_no_faster_drift_through_than_all_frames():
+    for k, n in ((3, 5), (2, 10), (5, 5)):
+        steps = np.arange(n, dtype=float)[:, None] * [1.0, 0.5]  # a constant drift, px per frame
+        assert spread_px(steps[:k]) == pytest.approx(drift_spread_px(spread_px(steps), k, n))
+    assert drift_spread_px(2.0, 1, 5) == 0.0 and drift_spread_px(2.0, 1, 1) == 2.0
 
 
 def test_seven_of_ten_frames_meet_a_seventy_percent_share():

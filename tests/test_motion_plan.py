@@ -141,11 +141,14 @@ def test_a_cycle_records_its_bound_and_peak_load_and_descends_straight(home_rig)
     result = controller.run_cycle(timeout=1)
     assert result.ok, result.reason
     assert result.cycle_bound_s <= result.cycle_s <= 1.3 * result.cycle_bound_s
-    # ready -> touch: its two moves at the limits, the acquisition's 5 frames and the look's 2 (30 fps)
+    # ready -> touch: its two moves at the limits, the acquisition's 3 frames (the first three showed the
+    # marker alone and steady) and the look's 2 (30 fps)
     assert result.correction_steps == 0  # the exact twin: one look, no step
     plan = plan_touch(ARM, result.detected_xy, ARM.home)
-    assert result.touch_bound_s == pytest.approx(touch_bound_s(ARM, ARM.home, plan, 7 / 30), abs=1e-3)
-    assert result.touch_bound_s <= result.touch_s <= result.touch_bound_s + 0.06
+    assert result.touch_bound_s == pytest.approx(touch_bound_s(ARM, ARM.home, plan, 5 / 30), abs=1e-3)
+    # within a few servo frames of it, either side: a move's first frame comes at the next 20 ms tick after
+    # the command (up to 20 ms early against the bound), its last at a whole frame; twin frames are whole ms
+    assert abs(result.touch_s - result.touch_bound_s) <= 0.06
     assert len(result.peak_load) == 5 and max(result.peak_load) <= LOAD_SHARE
     traj = twin.trajectory
     q = traj.q[traj.t >= t0]

@@ -118,7 +118,7 @@ def set_scene(rig: Rig, scene: str):
     if scene == "an unsteady marker":
         camera = WobblingCamera(camera, twin, markers[0], places[0])
     if scene == "a camera that fails above the marker":
-        camera = FailingCamera(camera, ControllerConfig().frames)
+        camera = FailingCamera(camera, ControllerConfig().early_frames)  # the clean acquisition's frames
     if scene != "a marker moved":
         return camera, None
 
