@@ -10,8 +10,8 @@ median and 95th percentile touch time (ready -> touch) and cycle time (simulated
 ms), the touch error (modelled tip to the marker's true centre, median / p95 / max mm), and each servo's
 largest gravity load as a share of its stall torque over all cycles. ``touch/bound`` is the median of
 ``touch_s / touch_bound_s`` (ready -> touch over its moves at the limits and its camera frames). The last
-rows are the default loop without one of the touch's costs each: no look above the marker, 3 acquisition
-frames instead of 5, a 1.5 cm descent instead of 2.
+rows are the default loop without the look above the marker, and with the acquisition reading all 5 frames
+every time (no early decision on 3 clean ones).
 Run: .venv/bin/python benchmarks/bench_loop.py [N]
 """
 
@@ -67,10 +67,9 @@ def main(n: int = 50):
         "peak load / stall per joint (base first)"
     )
     rows = [(r, ControllerConfig(home_rule=r)) for r in ("torque", "2018", "direct")]
-    options = [  # the default loop less one cost of the touch time each (README, "Performance")
+    options = [  # the default loop without the look, and with all 5 acquisition frames always read
         ("no look", ControllerConfig(correction_steps=0)),
-        ("3 frames", ControllerConfig(frames=3)),
-        ("1.5 cm", ControllerConfig(approach_height=0.015)),
+        ("5 frames", ControllerConfig(early_frames=5)),
     ]
     for rule, config in [*rows, *options]:
         out = run_demo(targets=targets, config=config, out_dir="out/bench_loop", log=lambda *a: None)
