@@ -1,12 +1,12 @@
 """The main job: the full loop, end to end, on the simulated arm (or the real one).
 
 ``python -m arpa demo`` builds the twin with its rendered camera (a typical webcam's lens distortion,
-``TWIN_WEBCAM``), calibrates the camera by the student's procedures (the intrinsics from ChArUco board
-views, then the table; the twin moves the board and the marker itself), then runs one touch cycle per
-marker placement and writes: a JSON record per cycle, an HTML page replaying the run in meshcat, and a PNG
-of the camera view with the detection drawn, into ``out_dir`` (default: ``demo/`` in the user data folder,
-``arpa.paths``).
-With ``--port`` and ``--camera`` the same loop drives the real arm and webcam.
+``TWIN_WEBCAM``, and sensor noise, ``SENSOR_NOISE``), calibrates the camera by the student's procedures (the
+intrinsics from ChArUco board views, then the table; the twin moves the board and the marker itself), then
+runs one touch cycle per marker placement and writes: a JSON record per cycle, an HTML page replaying the run
+in meshcat, and a PNG of the camera view with the detection drawn, into ``out_dir`` (default: ``demo/`` in the
+user data folder, ``arpa.paths``). With ``--port`` and ``--camera`` the same loop drives the real arm and
+webcam.
 
 The twin runs a servo unit (``arpa.servo_model``; ``servo_errors``: the seed ``DEFAULT_UNIT`` unless told
 otherwise, None for the exact twin): the controller sees what the firmware believes, the records say where
@@ -42,6 +42,7 @@ EXIT_OK, EXIT_ERROR, EXIT_REFUSED = 0, 1, 3  # 2 is argparse's bad usage
 REFERENCE_XY = np.array([[0.06, -0.12], [0.24, -0.12], [0.06, 0.12], [0.24, 0.12]])
 VERIFY_XY = (0.15, 0.0)
 TWIN_WEBCAM = CameraConfig.webcam()  # the demo's twin sees through a webcam lens (arpa.sim_camera)
+SENSOR_NOISE = 2.0  # grey levels (standard deviation): a webcam's sensor noise in a lit room (TwinCamera)
 WATCHDOG_S = 1.0  # on the serial path: a host silent this long (it died) leaves the arm holding
 
 
@@ -261,7 +262,7 @@ class DemoRun:
             self.log("calibration: place the marker at each reference point when asked")
             calibration, report = run_calibration(camera, REFERENCE_XY, place=None, verify_xy=VERIFY_XY)
         else:
-            camera = TwinCamera(self.twin)
+            camera = TwinCamera(self.twin, noise=SENSOR_NOISE)
             marker = self.twin.add_marker(REFERENCE_XY[0])
             self.log("calibrating the camera: the twin holds the ChArUco board, then moves the marker ...")
             calibration, report = calibrate_in_twin(self.twin, camera, marker)
