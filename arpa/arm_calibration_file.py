@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arpa.bounds import in_range
 from arpa.model import ArmFileError, ArmModel, check_arm_name, load_arm
 from arpa.paths import data_dir, write_atomically
 from arpa.servo_range import clipped_limits_deg, with_limits_deg
@@ -68,8 +69,7 @@ def parse_arm_calibration(data: dict, n_joints: int, where: str) -> dict:
 
 
 def _checked(value, lo: float, hi: float, what: str) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    if not (ok and lo <= value <= hi):
+    if not in_range(value, lo, hi):
         raise ArmFileError(f"{what} must be a finite number in {lo}..{hi}, got {value!r}")
     return float(value)
 

@@ -16,6 +16,13 @@ SEED = (0, 2**32 - 1)  # random placements' seed
 TARGET_M = (-1.0, 1.0)  # each coordinate of a marker placement, metres, base frame
 
 
+def in_range(value, lo: float, hi: float, whole: bool = False) -> bool:
+    """True when value is a finite real number (not a bool) in lo..hi, and a whole one (3 or 3.0) if asked:
+    the test every number read from a file passes (the arm file's checks raise their own errors)."""
+    number = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    return number and lo <= value <= hi and (not whole or value == int(value))
+
+
 def check_range(value, name: str, bounds: tuple, integer: bool = False):
     """value as an int (integer=True) or a float, if it is a finite number in bounds (inclusive);
     else ValueError saying so."""

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arpa.bounds import in_range
 from arpa.motion_limits import DEFAULT_ACCEL_DEG_S2, parse_motion
 
 DEFAULT_ARM = "arpa2018"
@@ -230,8 +231,7 @@ def _number(table: dict, key: str, where: str, field: str | None = None) -> floa
     if key not in table:
         raise ArmFileError(f"{where}: missing '{key}'")
     value, (lo, hi, whole) = table[key], ARM_RANGES[field or key]
-    number = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    if not (number and lo <= value <= hi and (not whole or value == int(value))):
+    if not in_range(value, lo, hi, whole):
         what = "a whole number" if whole else "a finite number"
         raise ArmFileError(f"{where}: '{field or key}' must be {what} in {lo}..{hi}, got {value!r}")
     return float(value)

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from arpa.bounds import in_range
+
 # 100 deg/s^2 takes 1.5 s to reach 150 deg/s; 20000 deg/s^2 is more than an unloaded hobby servo manages
 # (0.18 s per 60 deg reached within about 20 ms).
 ACCEL_DEG_S2 = (100.0, 20000.0)
@@ -32,7 +34,7 @@ def parse_motion(section, n_joints: int, where: str, error) -> tuple[float, ...]
     accel = section.get("accel_deg_s2")
     lo, hi = ACCEL_DEG_S2
     ok = isinstance(accel, list) and len(accel) == n_joints
-    ok = ok and all(not isinstance(a, bool) and isinstance(a, (int, float)) and lo <= a <= hi for a in accel)
+    ok = ok and all(in_range(a, lo, hi) for a in accel)
     if not ok:
         raise error(
             f"{where}: [motion] 'accel_deg_s2' must list {n_joints} accelerations (deg/s^2, base first), "

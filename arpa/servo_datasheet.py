@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from arpa.bounds import in_range
 from arpa.model import ArmFileError
 
 KGF_CM = 0.0980665  # N m
@@ -82,7 +83,6 @@ def _figure(table: dict, key: str, where: str) -> float:
     """table[key] as a float if it is a finite number in DATASHEET_RANGES[key]; else ArmFileError."""
     lo, hi = DATASHEET_RANGES[key]
     value = table.get(key)
-    number = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    if not (number and lo <= value <= hi):
+    if not in_range(value, lo, hi):
         raise ArmFileError(f"{where}: '{key}' must be a finite number in {lo}..{hi}, got {value!r}")
     return float(value)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arpa.bounds import in_range
 from arpa.model import ArmFileError, ArmModel, Servo, load_arm
 
 PULSE_MIN_US, PULSE_MAX_US = 500, 2500  # the widest pulse range a hobby servo takes
@@ -39,8 +40,7 @@ def _pulses(table: dict, key: str, n: int, where: str) -> list[float]:
     if not (isinstance(values, list) and len(values) == n):
         raise ArmFileError(f"{where}: '{key}' must list {n} pulse widths (us), base first, got {values!r}")
     for v in values:
-        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and v == int(v)
-        if not (ok and PULSE_MIN_US <= v <= PULSE_MAX_US):
+        if not in_range(v, PULSE_MIN_US, PULSE_MAX_US, whole=True):
             raise ArmFileError(
                 f"{where}: '{key}' must be whole microseconds within {PULSE_MIN_US}..{PULSE_MAX_US}, "
                 f"got {v!r}"
