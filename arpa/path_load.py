@@ -23,7 +23,7 @@ from arpa.model import ArmModel
 from arpa.motion import FRAME_MS, FRAME_S, move_duration_ms
 from arpa.motion_limits import accel_limits_us_s2, speed_limits_us_s
 from arpa.servo_model import servo_specs
-from arpa.statics import gravity_torques
+from arpa.statics import gravity_torques, point_jacobian
 from arpa.urdf import link_masses
 
 LOAD_SHARE = 0.6  # the share of stall torque no servo may exceed on the way home
@@ -40,16 +40,14 @@ def stall_torques(model: ArmModel) -> np.ndarray:
 
 
 def inertia_about_joints(model: ArmModel, q) -> np.ndarray:
-    """I_j(q) (..., n) kg m^2: the link masses beyond joint j, as points, about joint j's axis, at q rad."""
+    """I_j(q) (..., n) kg m^2: the link masses beyond joint j, as points, about joint j's axis, at q rad:
+    sum over the masses of m |J_v[:, j]|^2, since a point's speed per rad/s of joint j (its point Jacobian's
+    column, ``arpa.statics.point_jacobian``) is its distance from the axis."""
     frames = joint_frames(model, q)
-    inertia = np.zeros(frames.shape[:-3] + (model.n_joints,))
-    for k, (mass, com) in enumerate(link_masses(model)):
-        p = frames[..., k, :3, :3] @ np.asarray(com, float) + frames[..., k, :3, 3]
-        for j in range(min(k + 1, model.n_joints)):
-            off, axis = p - frames[..., j, :3, 3], frames[..., j, :3, 2]
-            radial = off - np.sum(off * axis, axis=-1, keepdims=True) * axis
-            inertia[..., j] += mass * np.sum(radial**2, axis=-1)
-    return inertia
+    return sum(
+        mass * np.sum(point_jacobian(model, frames, k, com) ** 2, axis=-2)
+        for k, (mass, com) in enumerate(link_masses(model))
+    )
 
 
 def load_share(model: ArmModel, q) -> np.ndarray:
