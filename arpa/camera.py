@@ -230,6 +230,22 @@ class ReplayCamera(FrameSource):
         self._closed = True
 
 
+class SensorNoise:
+    """A sensor's Gaussian noise: ``add(frame)`` -> the frame plus noise of standard deviation ``sigma`` grey
+    levels (seeded), rounded and clipped to uint8; sigma 0 returns the frame as uint8."""
+
+    def __init__(self, sigma: float, seed: int = 0):
+        if not sigma >= 0:
+            raise ValueError(f"noise must be >= 0 grey levels, got {sigma}")
+        self.sigma, self._rng = float(sigma), np.random.default_rng(seed)
+
+    def add(self, frame) -> np.ndarray:
+        if self.sigma == 0:
+            return np.asarray(frame).astype(np.uint8)
+        noisy = np.asarray(frame, float) + self._rng.normal(0.0, self.sigma, np.shape(frame))
+        return np.clip(noisy, 0, 255).round().astype(np.uint8)
+
+
 class TwinCamera(FrameSource):
     """The simulated camera of a twin (``arpa.sim.Twin``): each ``read()`` renders the current scene.
 
@@ -241,15 +257,12 @@ class TwinCamera(FrameSource):
     """
 
     def __init__(self, twin, noise: float = 0.0, seed: int = 0, frame_period_s: float = 1 / 30):
-        if not noise >= 0:
-            raise ValueError(f"noise must be >= 0 grey levels, got {noise}")
         if not (math.isfinite(frame_period_s) and frame_period_s >= 0):
             raise ValueError(f"frame_period_s must be >= 0 seconds, got {frame_period_s}")
         self.twin = twin
-        self.noise = float(noise)
+        self.noise = SensorNoise(noise, seed)
         self.frame_period_s = float(frame_period_s)
         self.K = np.asarray(twin.camera.K, float)
-        self._rng = np.random.default_rng(seed)
         self._closed = False
 
     def read(self) -> np.ndarray:
@@ -257,11 +270,7 @@ class TwinCamera(FrameSource):
             raise CameraError("this TwinCamera is closed")
         if self.frame_period_s > 0 and not self.twin.realtime:
             self.twin.sleep(self.frame_period_s)  # waiting for the next frame, as a webcam does
-        frame = check_image(self.twin.camera.render())
-        if self.noise > 0:
-            noisy = frame + self._rng.normal(0.0, self.noise, frame.shape)
-            frame = np.clip(noisy, 0, 255).round().astype(np.uint8)
-        return frame
+        return self.noise.add(check_image(self.twin.camera.render()))
 
     def close(self) -> None:
         self._closed = True

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from arpa.camera import FrameSource
+from arpa.camera import FrameSource, SensorNoise
 from arpa.intrinsics import (
     SUGGESTED_VIEWS,
     View,
@@ -34,12 +34,9 @@ class TwinBoard(FrameSource):
     """
 
     def __init__(self, camera, board=None, noise: float = 2.0, seed: int = 0):
-        if not noise >= 0:
-            raise ValueError(f"noise must be >= 0 grey levels, got {noise}")
-        self.camera, self.board, self.noise = camera, board or charuco_board(), float(noise)
+        self.camera, self.board, self.noise = camera, board or charuco_board(), SensorNoise(noise, seed)
         self.K = camera.K
         self._texture = board_image(self.board)
-        self._rng = np.random.default_rng(seed)
         self.show(SUGGESTED_VIEWS[0])
 
     def show(self, view: View) -> None:
@@ -47,10 +44,7 @@ class TwinBoard(FrameSource):
         self._pose = view_pose(view, self.K, (self.camera.width, self.camera.height), self.board)
 
     def read(self) -> np.ndarray:
-        frame = self.camera.render_plane(self._texture, board_size_m(self.board), self._pose)
-        if self.noise > 0:
-            frame = np.clip(frame + self._rng.normal(0.0, self.noise, frame.shape), 0, 255).round()
-        return frame.astype(np.uint8)
+        return self.noise.add(self.camera.render_plane(self._texture, board_size_m(self.board), self._pose))
 
 
 def ask_student(view: View) -> None:
