@@ -11,6 +11,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+VERDICTS = ("found", "none", "several", "unsteady")  # what ``acquisition`` may say
+
 
 def sighting(markers, ambiguity_area_ratio: float) -> str:
     """What one frame shows, from its red blobs (``Marker``s, largest first as ``detect_markers`` gives them):
@@ -77,7 +79,7 @@ def refusal(verdict: str, markers_per_frame, config) -> str:
     if verdict == "unsteady":
         spread = spread_px(one_marker_centres(markers_per_frame, ratio))
         return f"the marker is not steady ({spread:.1f} px spread over {n} frames): let it lie still"
-    raise ValueError(f"an acquisition verdict is 'found', 'none', 'several' or 'unsteady', not {verdict!r}")
+    raise ValueError(f"an acquisition verdict is one of {VERDICTS}, not {verdict!r}")
 
 
 @dataclass
@@ -93,17 +95,25 @@ class Look:
 
 def look(read, detect, judge, config) -> Look:
     """Read config.early_frames frames (read() -> image; detect(image) -> markers) and judge them
-    (judge(markers_per_frame, config) -> verdict, e.g. ``acquisition``) at ``drift_spread_px``; unless that
-    says "found", read the rest of config.frames and judge them all at config's own spread."""
-    early, frames, markers, capture_s = min(config.early_frames, config.frames), [], [], 0.0
-    spread = drift_spread_px(config.max_spread_px, early, config.frames)
-    for n, rules in ((early, replace(config, max_spread_px=spread)), (config.frames - early, config)):
+    (judge(markers_per_frame, config) -> verdict, e.g. ``acquisition``) as "every one shows the marker
+    alone, within ``drift_spread_px``"; unless that says "found", read the rest of config.frames and judge
+    them all by config's own rules. With fewer than 2 early frames, or as many as config.frames, one round."""
+    early = config.early_frames if 2 <= config.early_frames < config.frames else config.frames
+    strict = replace(
+        config,
+        min_found_fraction=1.0,
+        max_spread_px=drift_spread_px(config.max_spread_px, early, config.frames),
+    )
+    frames, markers, capture_s = [], [], 0.0
+    for n, rules in ((early, strict), (config.frames - early, config)):
         for _ in range(n):
             t = time.perf_counter()
             frames.append(read())
             capture_s += time.perf_counter() - t
             markers.append(detect(frames[-1]))
-        verdict = judge(markers, rules)
+        verdict = judge(list(markers), rules)  # a copy: the judge may keep it or change it
+        if verdict not in VERDICTS:
+            raise ValueError(f"an acquisition verdict is one of {VERDICTS}, not {verdict!r}")
         if verdict == "found" or len(frames) == config.frames:
             break
     return Look(frames, markers, verdict, capture_s)

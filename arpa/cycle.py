@@ -14,7 +14,7 @@ class ControllerConfig:
     """Settings of one cycle. Lengths in metres, times in seconds of the arm's clock."""
 
     frames: int = 5  # frames looked at to acquire the marker, at the most
-    early_frames: int = 3  # enough when they show one steady marker (arpa.acquire.drift_spread_px)
+    early_frames: int = 3  # enough when each shows the marker alone, steady (arpa.acquire.look); < frames
     min_found_fraction: float = 0.8  # the marker must be in at least this share of them
     max_spread_px: float = 2.0  # and move less than this (standard deviation of its centre)
     ambiguity_area_ratio: float = 0.5  # a second blob this large (relative) makes the frame ambiguous

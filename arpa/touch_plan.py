@@ -216,14 +216,15 @@ def return_home_waypoints(
 
 
 def cycle_bound_s(model: ArmModel, q_start, plan: TouchPlan, fixed_s: float) -> float:
-    """Lower bound (s) of one touch cycle: start -> approach pose -> touch -> approach pose -> home, each
-    move the shortest at the limits (one joint-space move each way between approach and touch), plus
-    fixed_s (the dwell and the camera frames)."""
+    """The time (s) of one touch cycle at the limits: start -> approach pose -> touch -> approach pose ->
+    home, each move the shortest the motion law allows (one joint-space move each way between approach and
+    touch), plus fixed_s (the dwell and the camera frames). A bound up to the servo grid: a move's first
+    frame comes at the next 20 ms tick after its command, so a cycle can beat it by up to 20 ms a move."""
     poses = [q_start, plan.q_approach, plan.q_touch, plan.q_approach, model.home]
     return shortest_path_s(model, poses) + fixed_s
 
 
 def touch_bound_s(model: ArmModel, q_start, plan: TouchPlan, fixed_s: float) -> float:
-    """Lower bound (s) of the cycle's first part, ready -> touch: start -> approach pose -> touch at the
-    limits (as ``cycle_bound_s``), plus fixed_s (the camera frames before the touch)."""
+    """The time (s) of the cycle's first part at the limits, ready -> touch: start -> approach pose -> touch
+    (as ``cycle_bound_s``, and as near a bound), plus fixed_s (the camera frames before the touch)."""
     return shortest_path_s(model, [q_start, plan.q_approach, plan.q_touch]) + fixed_s

@@ -62,7 +62,7 @@ def main(n: int = 50):
         f"{radius.min() * 100:.0f}..{radius.max() * 100:.0f} cm; load share limit {LOAD_SHARE:.0%}"
     )
     print(
-        f"{'rule':7s} {'ok':>6s} {'ratio med/max':>14s} {'touch_s med/p95':>16s} {'cycle_s med/p95':>16s} "
+        f"{'rule':8s} {'ok':>6s} {'ratio med/max':>14s} {'touch_s med/p95':>16s} {'cycle_s med/p95':>16s} "
         f"{'bound_s med':>11s} {'touch/bound':>11s} {'plan_ms med':>11s} {'error_mm med/p95/max':>20s}  "
         "peak load / stall per joint (base first)"
     )
@@ -85,7 +85,7 @@ def main(n: int = 50):
             return f"{np.median(pick[k]):.{digits}f} / {np.percentile(pick[k], 95):.{digits}f}"
 
         print(
-            f"{rule:7s} {len(rec):>3d}/{len(out.records):<2d} {np.median(ratio):>7.2f} / {ratio.max():4.2f} "
+            f"{rule:8s} {len(rec):>3d}/{len(out.records):<2d} {np.median(ratio):>7.2f} / {ratio.max():4.2f} "
             f"{fmt('touch_s', 2):>16s} {fmt('cycle_s', 2):>16s} {np.median(pick['cycle_bound_s']):>11.2f} "
             f"{np.median(touch_ratio):>11.2f} {np.median(pick['plan_ms']):>11.1f} {np.median(errors):6.2f} / "
             f"{np.percentile(errors, 95):4.2f} / {errors.max():4.2f}  {' '.join(f'{v:.0%}' for v in peak)}"

@@ -279,39 +279,73 @@ def test_acquisition_verdicts_follow_the_shares_of_frames():
         acquisition([], config)
 
 
+def judged(markers_per_frame, config=None, judge=acquisition):
+    """look() over scripted frames (frame k shows markers_per_frame[k]): the Look, and the judge's calls."""
+    calls, frames = [], iter(range(len(markers_per_frame)))
+
+    def recorded(markers, rules):
+        calls.append((markers, rules))
+        return judge(markers, rules)
+
+    config = config or ControllerConfig()  # 3 frames early, else 5
+    return look(lambda: next(frames), lambda k: markers_per_frame[k], recorded, config), calls
+
+
+def drifting(px_per_frame, n=5):
+    return [[blob(200, (320.0 + px_per_frame * k, 240.0))] for k in range(n)]
+
+
 def test_three_clean_frames_are_enough_and_any_doubt_reads_all_five():
-    config = ControllerConfig()  # 3 frames early, else 5
     one = [blob(200)]
-    reads = []
-
-    def judged(markers_per_frame):
-        reads.clear()
-        camera = iter(range(len(markers_per_frame)))
-        return look(
-            lambda: reads.append(1) or next(camera), lambda k: markers_per_frame[k], acquisition, config
-        )
-
-    seen = judged([one] * 5)
-    assert (seen.verdict, len(seen.frames), len(reads)) == ("found", 3, 3)
-    seen = judged([one, [], one, one, one])  # a frame without it: the five vote, 4 of 5
+    seen, calls = judged([one] * 5)
+    assert (seen.verdict, len(seen.frames), len(calls)) == ("found", 3, 1)
+    seen, calls = judged([one, [], one, one, one])  # a frame without it: the five vote, 4 of 5
     assert (seen.verdict, len(seen.frames)) == ("found", 5)
-    seen = judged([one, [], one, [], one])
-    assert (seen.verdict, len(seen.frames)) == ("none", 5)
+    assert [len(m) for m, _ in calls] == [3, 5]  # each call kept the frames it was asked about
+    assert judged([one, [], one, [], one])[0].verdict == "none"
+    several = [blob(200), blob(180)]
+    assert len(judged([one, several, one, one, one])[0].frames) == 5  # ambiguous early: all five
     # jitter of +-1.5 px: 1.41 px of spread over 3 frames, over their 1.15 px (drift_spread_px), so all
     # five are judged: 1.47 px, under 2 px
     jitter = [[blob(200, (320.0 + 1.5 * (-1) ** k, 240.0))] for k in range(5)]
-    assert (judged(jitter).verdict, len(reads)) == ("found", 5)
-    # a drift is judged alike either way: 1.2 px a frame passes on three, 1.5 px a frame fails on five
-    slow, fast = ([[blob(200, (320.0 + v * k, 240.0))] for k in range(5)] for v in (1.2, 1.5))
-    assert (judged(slow).verdict, len(reads)) == ("found", 3)
-    assert (judged(fast).verdict, len(reads)) == ("unsteady", 5)
+    seen, _ = judged(jitter)
+    assert (seen.verdict, len(seen.frames)) == ("found", 5)
+
+
+def test_a_drift_is_judged_alike_on_three_frames_and_on_five():
+    # 2 px of spread over 5 frames is a drift of 2 / sqrt(2) = 1.414 px a frame
+    for v, verdict in ((1.40, "found"), (1.43, "unsteady")):
+        early, _ = judged(drifting(v))
+        every, _ = judged(drifting(v), ControllerConfig(early_frames=5))
+        assert (early.verdict, every.verdict) == (verdict, verdict)
+        assert (len(early.frames), len(every.frames)) == ((3 if verdict == "found" else 5), 5)
+
+
+def test_the_early_round_needs_every_frame_and_at_least_two():
+    # a looser vote (2 of 3 would pass at 0.6) does not loosen the early round: a missing frame reads all 5,
+    # and a 2.2 px/frame drift is unsteady there
+    loose = ControllerConfig(min_found_fraction=0.6)
+    gappy = drifting(2.2)
+    gappy[1] = []
+    seen, _ = judged(gappy, loose)
+    assert (seen.verdict, len(seen.frames)) == ("unsteady", 5)
+    # one early frame shows no spread at all: no early round then, all five are judged
+    seen, calls = judged(drifting(50.0), ControllerConfig(early_frames=1))
+    assert (seen.verdict, len(seen.frames), len(calls)) == ("unsteady", 5, 1)
+    # more early frames than frames: one round of all the frames
+    seen, calls = judged([[blob(200)]] * 2, ControllerConfig(frames=2))
+    assert (seen.verdict, len(seen.frames), len(calls)) == ("found", 2, 1)
+
+
+def test_a_verdict_that_is_no_verdict_is_refused_in_either_round():
+    with pytest.raises(ValueError, match="not 'yes'"):
+        judged([[blob(200)]] * 5, judge=lambda markers, config: "yes" if len(markers) == 3 else "found")
 
 
 def test_the_early_spread_lets_no_faster_drift_through_than_all_frames():
     for k, n in ((3, 5), (2, 10), (5, 5)):
         steps = np.arange(n, dtype=float)[:, None] * [1.0, 0.5]  # a constant drift, px per frame
         assert spread_px(steps[:k]) == pytest.approx(drift_spread_px(spread_px(steps), k, n))
-    assert drift_spread_px(2.0, 1, 5) == 0.0 and drift_spread_px(2.0, 1, 1) == 2.0
 
 
 def test_seven_of_ten_frames_meet_a_seventy_percent_share():

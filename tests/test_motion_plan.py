@@ -140,7 +140,8 @@ def test_a_cycle_records_its_bound_and_peak_load_and_descends_straight(home_rig)
     t0 = twin.now()
     result = controller.run_cycle(timeout=1)
     assert result.ok, result.reason
-    assert result.cycle_bound_s <= result.cycle_s <= 1.3 * result.cycle_bound_s
+    # at most 20 ms a move sooner (its first frame at the next servo tick), at most 30 % later
+    assert result.cycle_bound_s - 4 * 0.02 <= result.cycle_s <= 1.3 * result.cycle_bound_s
     # ready -> touch: its two moves at the limits, the acquisition's 3 frames (the first three showed the
     # marker alone and steady) and the look's 2 (30 fps)
     assert result.correction_steps == 0  # the exact twin: one look, no step

@@ -179,13 +179,13 @@ def holding_torques(student):
     if all(good):
         return
     message = explained(MASS_MISTAKES, cases, got, lambda g, w: close(g, w, TOL))
-    parts = [some_left_out(*case) for case in cases]  # right, or some masses short (not all at every pose)
-    short = all(any(close(g, c, TOL) for c in cs) for g, cs in zip(got, parts))
-    if message is None and short and any(np.any(g) for g in got):
-        message = (
-            "at some poses masses are left out: every (link, point, mass) in masses pulls, the arm's own "
-            "links from 0 (the base's, which holds no joint up) to n (the pointer's) and any extra load"
-        )
+    if message is None and any(np.any(g) for g in got):  # right, or some masses short (not all, everywhere)
+        parts = [some_left_out(*case) for case in cases]
+        if all(any(close(g, c, TOL) for c in cs) for g, cs in zip(got, parts)):
+            message = (
+                "at some poses masses are left out: every (link, point, mass) in masses pulls, the arm's own "
+                "links from 0 (the base's, which holds no joint up) to n (the pointer's) and any extra load"
+            )
     raise Wrong(message or wrong_at(cases, good, "the torques"))
 
 

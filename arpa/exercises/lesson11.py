@@ -23,8 +23,8 @@ N_JOINTS = 5
 
 
 def first_mistake(got, cases, mistakes, same) -> None:
-    """Raise Wrong with the message of the first mistake whose answers equal got on every tagged case
-    (``arpa.exercises.core.explained``)."""
+    """Raise Wrong with the message of the first mistake whose answers equal got on every case (cases are
+    (tag, args) pairs; ``arpa.exercises.core.explained``)."""
     message = explained(mistakes, [args for _, args in cases], got, same)
     if message is not None:
         raise Wrong(message)
