@@ -262,6 +262,7 @@ class TwinCamera(FrameSource):
         self.twin = twin
         self.noise = SensorNoise(noise, seed)
         self.frame_period_s = float(frame_period_s)
+        self._due_s = 0.0  # frame time not yet waited: the twin's clock counts whole ms, 33 or 34 for 1/30 s
         self.K = np.asarray(twin.camera.K, float)
         self._closed = False
 
@@ -269,7 +270,10 @@ class TwinCamera(FrameSource):
         if self._closed:
             raise CameraError("this TwinCamera is closed")
         if self.frame_period_s > 0 and not self.twin.realtime:
-            self.twin.sleep(self.frame_period_s)  # waiting for the next frame, as a webcam does
+            self._due_s += self.frame_period_s  # waiting for the next frame, as a webcam does
+            wait = round(self._due_s, 3)
+            self.twin.sleep(wait)
+            self._due_s -= wait
         return self.noise.add(check_image(self.twin.camera.render()))
 
     def close(self) -> None:

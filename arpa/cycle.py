@@ -16,7 +16,7 @@ class ControllerConfig:
     frames: int = 5  # frames looked at to acquire the marker, at the most
     early_frames: int = 3  # enough when each shows the marker alone, steady (arpa.acquire.look); < frames
     min_found_fraction: float = 0.8  # the marker must be in at least this share of them
-    max_spread_px: float = 2.0  # and move less than this (standard deviation of its centre)
+    max_spread_px: float = 2.0  # and move no more than this (standard deviation of its centre, px)
     ambiguity_area_ratio: float = 0.5  # a second blob this large (relative) makes the frame ambiguous
     touch_height: float = 0.002  # tip height above the table at touch (the marker's top)
     approach_height: float = 0.02  # the approach pose is this far above the touch point: a straight descent

@@ -97,13 +97,18 @@ class ServoStepper:
 
     def __init__(self, start_us, speed_us_s, accel_us_s2=None):
         self.current = _as_int(start_us).copy()
-        self.speed = _as_int(speed_us_s).copy()
-        self.accel = np.zeros_like(self.speed) if accel_us_s2 is None else _as_int(accel_us_s2).copy()
+        self.set_limits(speed_us_s, accel_us_s2)
         self._start = self.current.copy()
         self._target = self.current.copy()
         self._duration_ms = 0
         self._ramp_ms = 0
         self._elapsed_ms = 0
+
+    def set_limits(self, speed_us_s, accel_us_s2=None) -> None:
+        """Speed (us/s) and acceleration (us/s^2; None or 0 = none) limits per joint for the moves that
+        start from now on (the firmware's SPEED and ACCEL commands)."""
+        self.speed = _as_int(speed_us_s).copy()
+        self.accel = np.zeros_like(self.speed) if accel_us_s2 is None else _as_int(accel_us_s2).copy()
 
     @property
     def target(self) -> np.ndarray:

@@ -10,11 +10,10 @@ slowing with load, sag, stall): ``pulses``, ``positions()`` and ``trajectory`` s
 firmware believes), while the joints in pybullet (``joint_angles()``, ``tip_position()``, the camera's view
 and ``shaft_trajectory``) are the modelled shafts. ``servo_errors=None`` (the default) is the exact twin.
 
-Joints are driven kinematically by default (``drive="kinematic"``: ``resetJointState`` every frame), so the
-twin is exactly the motion law, frame by frame, and its tip is exactly the model's FK. ``drive="position"``
-instead runs pybullet's stiff position controller against gravity (4 ms physics steps, servo torque
-1 N m); it lags the motion law by up to a frame (``tests/test_sim.py`` measures it), which a pointer that
-is only ever commanded to where the servos are told to be does not need. Collisions are not simulated.
+Joints are driven kinematically by default (``drive="kinematic"``: ``resetJointState`` every frame): the twin
+is the motion law frame by frame, its tip the model's FK. ``drive="position"`` runs pybullet's position
+controller against gravity (4 ms steps, 1 N m servos) and lags the law by up to a frame (``tests/test_sim.py``
+measures it). Collisions are not simulated.
 
 Simulated time (``now()``) advances only with ``sleep()`` / ``wait_until_still()``, as fast as the computer
 goes; with ``realtime=True`` it follows the wall clock instead. The trajectory holds one sample per frame.
@@ -73,18 +72,15 @@ class Twin(ArmInterface):
         table_center=TABLE_CENTER,
         servo_errors=None,
     ):
-        self.model = arm if isinstance(arm, ArmModel) else load_arm(arm)
+        self._model = arm if isinstance(arm, ArmModel) else load_arm(arm)
         if drive not in ("kinematic", "position"):
             raise ValueError(f"drive must be 'kinematic' or 'position', got {drive!r}")
         if servo_errors is not None and drive != "kinematic":
             raise ValueError(
                 "the servo model drives the joints itself: use drive='kinematic' with servo_errors"
             )
-        self.servo_model = (
-            None
-            if servo_errors is None
-            else ServoModel(self.model, unit_errors(servo_errors, self.model.n_joints))
-        )
+        errors = None if servo_errors is None else unit_errors(servo_errors, self.model.n_joints)
+        self.servo_model = None if errors is None else ServoModel(self.model, errors)
         self.drive, self.realtime, self.table_z = drive, bool(realtime), float(table_z)
         self.table_size = (float(table_size[0]), float(table_size[1]))
         self.table_center = (float(table_center[0]), float(table_center[1]))
@@ -93,17 +89,13 @@ class Twin(ArmInterface):
         c = self._client
         c.setGravity(0, 0, -9.81)
         c.setTimeStep(PHYSICS_STEP_S)
-        self.robot = c.loadURDF(
-            str(urdf_file(self.model)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE
-        )
+        urdf = str(urdf_file(self.model))
+        self.robot = c.loadURDF(urdf, useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
         self._joints = list(range(self.model.n_joints))
         for j in self._joints:  # no default velocity motors fighting the kinematic drive
             c.setJointMotorControl2(self.robot, j, p.VELOCITY_CONTROL, force=0)
-        self._table = self._box(
-            (*self.table_center, self.table_z - TABLE_THICKNESS / 2),
-            (self.table_size[0], self.table_size[1], TABLE_THICKNESS),
-            TABLE_RGB,
-        )
+        centre = (*self.table_center, self.table_z - TABLE_THICKNESS / 2)
+        self._table = self._box(centre, (*self.table_size, TABLE_THICKNESS), TABLE_RGB)
         self._markers: dict[int, tuple[float, float]] = {}
         self._fiducial: FiducialBall | None = None
         self.camera = SimCamera(c, camera)
@@ -186,6 +178,17 @@ class Twin(ArmInterface):
             self._client = None
 
     # --- twin extras -------------------------------------------------------------------------------
+    @property
+    def model(self) -> ArmModel:
+        """The arm file the twin is driven through. Another one (a unit's) brings its pulses and its speed and
+        acceleration limits from then on, as ``SerialArm`` configures the firmware from its file."""
+        return self._model
+
+    @model.setter
+    def model(self, model: ArmModel) -> None:
+        self._model = model
+        self._stepper.set_limits(speed_limits_us_s(model), accel_limits_us_s2(model))
+
     @property
     def client(self) -> BulletClient:
         """The pybullet client (for students who want to poke at the simulation)."""

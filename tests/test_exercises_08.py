@@ -1,10 +1,13 @@
 """Lesson 08's checks: the tested answers pass; plausible wrong ones are rejected with the kind of mistake
 named, on random frames and inside the real controller on the twin; no check prints what was expected."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from arpa import controller as tested
+from arpa.acquire import drift_spread_px
 from arpa.controller import Event, State
 from arpa.exercises import lesson08 as check
 from arpa.exercises.twin_scenes import twin_rig
@@ -128,6 +131,14 @@ def test_acquisition_accepts_the_tested_verdict(judge):
     assert judge(check.acquisition, verdict(right_several, right_none, right_spread))[0]
 
 
+def scaled_again(markers_per_frame, config):
+    """Right on all the frames, but scaling the spread again when given fewer than config.frames."""
+    if len(markers_per_frame) < config.frames:
+        k, n = len(markers_per_frame), config.frames
+        config = dataclasses.replace(config, max_spread_px=drift_spread_px(config.max_spread_px, k, n))
+    return tested.acquisition(markers_per_frame, config)
+
+
 @pytest.mark.parametrize(
     "wrong, kind",
     [
@@ -146,12 +157,14 @@ def test_acquisition_accepts_the_tested_verdict(judge):
         (verdict(right_several, right_none, lambda c: np.max(np.ptp(c, axis=0))), "standard deviations"),
         (verdict(right_several, right_none, lambda c: np.hypot(*np.std(c, axis=0))), "the larger of the two"),
         (verdict(right_several, right_none, right_spread, sight=count_blobs), "not by its number of blobs"),
-        (verdict(right_several, right_none, lambda c: np.std(c[:, 0])), "the larger of the two"),
-        (at_or_above_the_limit, "only a spread above"),
+        (verdict(right_several, right_none, lambda c: np.std(c[:, 0])), "v counts as much as u"),
+        (at_or_above_the_limit, "is still steady"),
+        (scaled_again, "do not scale it again"),
         (ambiguous_centres_too, "as if the ambiguous ones showed no marker"),
     ],
 )
 def test_acquisition_rejects_wrong_verdicts(judge, wrong, kind):
+    """Each wrong verdict gets the hint that names its mistake."""
     passed, printed = judge(check.acquisition, wrong, leaks=VERDICT_LEAKS)
     assert not passed and kind in printed
 

@@ -94,6 +94,26 @@ def test_synced_timing_names_the_mistake(judge, wrong, kind):
     assert not passed and kind in printed, printed
 
 
+def test_an_error_in_the_students_code_says_at_which_kind_of_case(judge):
+    def no_abs_as_written(start_us, target_us, speed_us_s, accel_us_s2):  # the lesson's formula, no abs
+        d = np.asarray(target_us) - np.asarray(start_us)
+        cruise = int(np.max((d * 1000 + speed_us_s - 1) // speed_us_s))
+        area = int(np.max((d * 1_000_000 + accel_us_s2 - 1) // accel_us_s2))
+        if area == 0:
+            return cruise, 0
+        ramp = (area + cruise - 1) // cruise
+        if ramp > cruise:
+            ramp = math.isqrt(area - 1) + 1  # a negative area: ValueError
+            cruise = ramp
+        return cruise + ramp, ramp
+
+    passed, printed = judge(check.synced_timing, no_abs_as_written, leaks=timing_leaks())
+    assert (
+        not passed
+        and "raised ValueError at a test case: a random move, 5 of its 5 joints moving down" in printed
+    )
+
+
 # --- 11.2 ---------------------------------------------------------------------------------------------
 
 

@@ -225,3 +225,26 @@ def test_the_twin_builds_the_arm_that_was_loaded_not_the_one_of_the_same_name(tm
             twin.wait_until_still()
             np.testing.assert_allclose(twin.tip_position(), tip_position(model, twin.positions()), atol=2e-4)
     assert load_arm(longer).name == "arpa2018" and load_arm(longer).a[2] == pytest.approx(0.089)
+
+
+def test_another_arm_file_brings_its_speed_and_acceleration_limits(twin):
+    import dataclasses
+
+    from arpa.path_load import shortest_move_s
+
+    nominal = twin.model
+    gentle = dataclasses.replace(nominal, accel_deg_s2=(500.0,) * 5)
+    q = np.radians([30, 20, 10, 0, 0])
+    assert shortest_move_s(gentle, gentle.home, q) > shortest_move_s(nominal, nominal.home, q) + 0.1
+    twin.model = gentle  # as SerialArm sends SPEED and ACCEL from its file when it connects
+    assert twin.move_to(q) == pytest.approx(shortest_move_s(gentle, gentle.home, q))
+
+
+def test_the_twin_camera_runs_at_its_frame_rate_on_whole_milliseconds(twin):
+    from arpa.camera import TwinCamera
+
+    camera = TwinCamera(twin)
+    t0 = twin.now()
+    for _ in range(30):
+        camera.read()
+    assert twin.now() - t0 == pytest.approx(1.0, abs=0.0011)  # 30 frames at 30 fps: one second

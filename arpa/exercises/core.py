@@ -41,11 +41,12 @@ class NotYet(Exception):
 
 
 class StudentError(Exception):
-    """The student's code raised; ``original`` is the exception it raised."""
+    """The student's code raised; ``original`` is the exception it raised, ``case`` what the test case was
+    (a phrase, no values; None when the check does not say)."""
 
-    def __init__(self, original: BaseException):
+    def __init__(self, original: BaseException, case: str | None = None):
         super().__init__(str(original))
-        self.original = original
+        self.original, self.case = original, case
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,15 @@ def call(fn, *args, **kwargs):
     if getattr(result, "dtype", None) in (np.float16, np.float32):
         raise Wrong("compute in float64: float32 keeps about 7 digits, too few for these checks")
     return result
+
+
+def call_at(case: str, fn, *args):
+    """``call``, saying in its error which test case (a phrase such as "a move to where the joints already
+    are", never its values) the student's code raised at."""
+    try:
+        return call(fn, *args)
+    except StudentError as err:
+        raise StudentError(err.original, case) from err.original
 
 
 def attempt(student, *args):
@@ -175,7 +185,8 @@ def outcome(lesson: str, name: str, body: Callable, student) -> tuple[bool, str]
         return False, "not yet: the function still raises NotImplementedError"
     except StudentError as err:
         error = err.original
-        return False, f"your code raised {type(error).__name__}: {error}\n" + _student_traceback(error)
+        at = f" at a test case: {err.case}" if err.case else ""
+        return False, f"your code raised {type(error).__name__}{at}: {error}\n" + _student_traceback(error)
     except Wrong as wrong:
         return False, f"not yet: {wrong}"
     except Exception as exc:  # noqa: BLE001 - an answer of a shape the check cannot read

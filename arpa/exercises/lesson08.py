@@ -9,11 +9,13 @@ checks' own twin are in ``arpa.exercises.twin_scenes``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from arpa import controller as tested
+from arpa.acquire import drift_spread_px
 from arpa.controller import ControllerConfig, Event, State
 from arpa.exercises.core import Wrong, call, exercise, rng_for
 from arpa.exercises.twin_scenes import Outcome, recording, run_cycle_in, twin_frames
@@ -102,6 +104,14 @@ ACQUISITION_HINTS = {
     "frames that show one marker, of the largest blob's centre), and only a spread above "
     "config.max_spread_px is too much",
 }
+EDGE_HINTS = {  # the edge cases' own kinds (acquisition_cases)
+    "v only": "the marker wandered along v only: the spread is the larger of the standard deviations of u "
+    "and of v, so v counts as much as u",
+    "at the limit": "a spread exactly at config.max_spread_px is still steady: only more than that is too "
+    "much",
+    "early": "judge the frames you are given by config as it is: for its first three frames the controller "
+    "passes a config whose max_spread_px it has already scaled (do not scale it again)",
+}
 
 
 def wobbling_centres(rng, n: int, spread: float, base=(320.0, 240.0)) -> np.ndarray:
@@ -136,9 +146,17 @@ def acquisition_case(rng, kind: str, i: int) -> tuple[list[list[Marker]], Contro
 
 
 def acquisition_cases(rng) -> list[tuple[str, list[list[Marker]], ControllerConfig]]:
-    """Four random cases of each kind, then edges: one frame, every frame ambiguous, one ambiguous frame."""
-    cases = [(kind, *acquisition_case(rng, kind, i)) for kind in ACQUISITION_HINTS for i in range(4)]
+    """Four random cases of each kind, then edges: a spread along v only, one at the limit, the controller's
+    early round (each with a hint of its own: a mistake the random cases let through), one frame, every
+    frame ambiguous, one ambiguous frame."""
     default, one, two = ControllerConfig(), [blob(250)], [blob(250), blob(200, (200.0, 100.0))]
+    cases = [(kind, *acquisition_case(rng, kind, i)) for kind in ACQUISITION_HINTS for i in range(4)]
+    frames = ControllerConfig(frames=6)  # a spread along v only; a spread exactly at the limit (not above it)
+    for kind, dv in (("v only", 1.2 * frames.max_spread_px), ("at the limit", frames.max_spread_px)):
+        cases.append((kind, [[blob(250, (320.0, 240.0 + dv * (-1) ** k))] for k in range(6)], frames))
+    # the controller's early round: 3 of 5 frames, at the spread it scaled (1.15 px), a drift of 1.0 px
+    early = dataclasses.replace(default, min_found_fraction=1.0, max_spread_px=drift_spread_px(2.0, 3, 5))
+    cases.append(("early", [[blob(250, (320.0 + 1.22 * k, 240.0))] for k in range(3)], early))
     cases += [
         ("steady", [one], ControllerConfig(frames=1)),
         ("missing", [[]], ControllerConfig(frames=1)),
@@ -147,9 +165,6 @@ def acquisition_cases(rng) -> list[tuple[str, list[list[Marker]], ControllerConf
         ("ambiguous", [two] + [one] * 3 + [[]], default),
         ("missing", [one] * 4 + [[]], default),
     ]
-    frames = ControllerConfig(frames=6)  # a spread along v only; a spread exactly at the limit (not above it)
-    for kind, dv in (("wobbly", 1.2 * frames.max_spread_px), ("wobbly", frames.max_spread_px)):
-        cases.append((kind, [[blob(250, (320.0, 240.0 + dv * (-1) ** k))] for k in range(6)], frames))
     far = [blob(250, (100.0, 100.0)), blob(240, (500.0, 400.0))]  # an ambiguous frame's blobs are no centre
     cases.append(("ambiguous", [far] + [one] * 5, frames))
     return cases
@@ -170,7 +185,7 @@ def acquisition(student):
     """student(markers_per_frame, config) -> one of VERDICTS, as arpa.controller.acquisition."""
     for kind, frames, config in acquisition_cases(rng_for("08", "acquisition")):
         got = call(student, [list(m) for m in frames], config)
-        check_verdict(got, frames, config, ACQUISITION_HINTS[kind])
+        check_verdict(got, frames, config, {**ACQUISITION_HINTS, **EDGE_HINTS}[kind])
     for scene, kind in (
         ("one marker", "steady"),
         ("no marker", "missing"),

@@ -183,8 +183,8 @@ def holding_torques(student):
         parts = [some_left_out(*case) for case in cases]
         if all(any(close(g, c, TOL) for c in cs) for g, cs in zip(got, parts)):
             message = (
-                "at some poses masses are left out: every (link, point, mass) in masses pulls, the arm's own "
-                "links from 0 (the base's, which holds no joint up) to n (the pointer's) and any extra load"
+                "at some poses masses are left out: add a pull for every (link, point, mass) in masses, on "
+                "any link from 0 to n (n is the tool), whatever its link"
             )
     raise Wrong(message or wrong_at(cases, good, "the torques"))
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from arpa.exercises.core import Wrong, call, exercise, explained, rng_for, wrong_at
+from arpa.exercises.core import Wrong, call_at, exercise, explained, rng_for, wrong_at
 from arpa.kinematics import tip_position
 from arpa.model import load_arm
 from arpa.motion import move_timing_ms, scaling_fraction
@@ -44,7 +44,10 @@ def timing_cases(rng: np.random.Generator, n: int = 12) -> list:
     for _ in range(n):
         start, target = rng.integers(700, 2300, (2, N_JOINTS))
         speed, accel = rng.integers(300, 3000, N_JOINTS), rng.integers(2000, 60000, N_JOINTS)
-        cases.append(("a random move", (start, target, speed, accel)))
+        down = int(np.sum(target < start))
+        cases.append(
+            (f"a random move, {down} of its {N_JOINTS} joints moving down", (start, target, speed, accel))
+        )
     home, one = np.full(N_JOINTS, 1472), np.eye(N_JOINTS, dtype=np.int64)
     speed, accel = np.full(N_JOINTS, 1547), np.array([30933, 15467, 30933, 41244, 41244])
     short = home + 12 * one[1] - 5 * one[2]
@@ -136,7 +139,7 @@ TIMING_MISTAKES = [
 def synced_timing(student):
     """student(start_us, target_us, speed_us_s, accel_us_s2) -> (duration_ms, ramp_ms), whole ms."""
     cases = timing_cases(rng_for("11", "synced_timing"))
-    got = [call(student, *(np.copy(a) for a in args)) for _, args in cases]
+    got = [call_at(tag, student, *(np.copy(a) for a in args)) for tag, args in cases]
     if any(np.shape(g) != (2,) for g in got):
         raise Wrong("return two numbers: (duration_ms, ramp_ms) of the whole move, not one per joint")
     got = [tuple(float(v) for v in g) for g in got]
@@ -248,7 +251,7 @@ SCALING_MISTAKES = [
 def time_scaling(student):
     """student(duration_ms, ramp_ms, elapsed_ms) -> s in 0..1, the share of the way covered."""
     cases = scaling_cases(rng_for("11", "time_scaling"))
-    got = [call(student, *args) for _, args in cases]
+    got = [call_at(tag, student, *args) for tag, args in cases]
     if any(np.ndim(g) != 0 for g in got):
         raise Wrong("return one number s, the share of the way every joint has covered")
     got = [float(g) for g in got]
@@ -304,8 +307,8 @@ def descent_poses(student):
     """student(arm, top_xyz, bottom_xyz, pitch, n, q_seed) -> (n, 5) joint poses (rad) along the line."""
     cases = descent_cases(rng_for("11", "descent_poses"))
     got = [
-        call(student, args[0], *(np.copy(a) for a in args[1:3]), *args[3:5], np.copy(args[5]))
-        for _, args in cases
+        call_at(tag, student, args[0], *(np.copy(a) for a in args[1:3]), *args[3:5], np.copy(args[5]))
+        for tag, args in cases
     ]
     for g, (_, args) in zip(got, cases):
         if g is None or np.shape(g) != (args[4], N_JOINTS):
