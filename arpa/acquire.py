@@ -93,17 +93,21 @@ class Look:
     capture_s: float
 
 
+def early_round(config) -> tuple[int, object]:
+    """How many frames the early round reads, and the config it judges them by: every one shows the marker
+    alone (min_found_fraction 1), within ``drift_spread_px``. With fewer than 2 early frames, or as many as
+    config.frames, there is no early round: (config.frames, config)."""
+    if not 2 <= config.early_frames < config.frames:
+        return config.frames, config
+    spread = drift_spread_px(config.max_spread_px, config.early_frames, config.frames)
+    return config.early_frames, replace(config, min_found_fraction=1.0, max_spread_px=spread)
+
+
 def look(read, detect, judge, config) -> Look:
-    """Read config.early_frames frames (read() -> image; detect(image) -> markers) and judge them
-    (judge(markers_per_frame, config) -> verdict, e.g. ``acquisition``) as "every one shows the marker
-    alone, within ``drift_spread_px``"; unless that says "found", read the rest of config.frames and judge
-    them all by config's own rules. With fewer than 2 early frames, or as many as config.frames, one round."""
-    early = config.early_frames if 2 <= config.early_frames < config.frames else config.frames
-    strict = replace(
-        config,
-        min_found_fraction=1.0,
-        max_spread_px=drift_spread_px(config.max_spread_px, early, config.frames),
-    )
+    """Read the early round's frames (``early_round``; read() -> image; detect(image) -> markers) and judge
+    them (judge(markers_per_frame, config) -> verdict, e.g. ``acquisition``); unless that says "found", read
+    the rest of config.frames and judge them all by config's own rules."""
+    early, strict = early_round(config)
     frames, markers, capture_s = [], [], 0.0
     for n, rules in ((early, strict), (config.frames - early, config)):
         for _ in range(n):

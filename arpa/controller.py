@@ -274,7 +274,7 @@ class Controller:
         return (self._acquired_frames + self._look_frames) * frame_s
 
     def _cycle_bound(self) -> float:
-        """The cycle's lower bound (s): its moves at the limits, the dwell and the camera frames."""
+        """The cycle's time at the limits (s, ``cycle_bound_s``): moves, dwell and camera frames."""
         return cycle_bound_s(
             self.model, self._q_start, self._touch_plan, self.config.dwell_s + self._frames_s()
         )

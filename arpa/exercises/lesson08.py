@@ -9,13 +9,12 @@ checks' own twin are in ``arpa.exercises.twin_scenes``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 from arpa import controller as tested
-from arpa.acquire import drift_spread_px
+from arpa.acquire import early_round
 from arpa.controller import ControllerConfig, Event, State
 from arpa.exercises.core import Wrong, call, exercise, rng_for
 from arpa.exercises.twin_scenes import Outcome, recording, run_cycle_in, twin_frames
@@ -112,6 +111,7 @@ EDGE_HINTS = {  # the edge cases' own kinds (acquisition_cases)
     "early": "judge the frames you are given by config as it is: for its first three frames the controller "
     "passes a config whose max_spread_px it has already scaled (do not scale it again)",
 }
+HINTS = {**ACQUISITION_HINTS, **EDGE_HINTS}
 
 
 def wobbling_centres(rng, n: int, spread: float, base=(320.0, 240.0)) -> np.ndarray:
@@ -154,9 +154,9 @@ def acquisition_cases(rng) -> list[tuple[str, list[list[Marker]], ControllerConf
     frames = ControllerConfig(frames=6)  # a spread along v only; a spread exactly at the limit (not above it)
     for kind, dv in (("v only", 1.2 * frames.max_spread_px), ("at the limit", frames.max_spread_px)):
         cases.append((kind, [[blob(250, (320.0, 240.0 + dv * (-1) ** k))] for k in range(6)], frames))
-    # the controller's early round: 3 of 5 frames, at the spread it scaled (1.15 px), a drift of 1.0 px
-    early = dataclasses.replace(default, min_found_fraction=1.0, max_spread_px=drift_spread_px(2.0, 3, 5))
-    cases.append(("early", [[blob(250, (320.0 + 1.22 * k, 240.0))] for k in range(3)], early))
+    # the controller's early round: 3 of 5 frames at the spread it scaled (1.15 px), a drift of 1.0 px
+    n, early = early_round(default)
+    cases.append(("early", [[blob(250, (320.0 + 1.22 * k, 240.0))] for k in range(n)], early))
     cases += [
         ("steady", [one], ControllerConfig(frames=1)),
         ("missing", [[]], ControllerConfig(frames=1)),
@@ -185,7 +185,7 @@ def acquisition(student):
     """student(markers_per_frame, config) -> one of VERDICTS, as arpa.controller.acquisition."""
     for kind, frames, config in acquisition_cases(rng_for("08", "acquisition")):
         got = call(student, [list(m) for m in frames], config)
-        check_verdict(got, frames, config, {**ACQUISITION_HINTS, **EDGE_HINTS}[kind])
+        check_verdict(got, frames, config, HINTS[kind])
     for scene, kind in (
         ("one marker", "steady"),
         ("no marker", "missing"),
