@@ -2,6 +2,7 @@
 wrong answers naming the kind of mistake without printing any expected value."""
 
 import math
+import operator
 
 import numpy as np
 import pytest
@@ -20,17 +21,22 @@ def leaked(values, k=8):
 # --- 11.1 ---------------------------------------------------------------------------------------------
 
 
-def timing_right(start_us, target_us, speed_us_s, accel_us_s2):
-    d = np.abs(target_us - start_us)
+def trapezoid_from(d, speed_us_s, accel_us_s2, flat=lambda area: area == 0):
+    """The lesson's formula as a student writes it, on distances d (us); flat(area) says when there is no
+    ramp."""
     cruise = int(np.max((d * 1000 + speed_us_s - 1) // speed_us_s))
     area = int(np.max((d * 1_000_000 + accel_us_s2 - 1) // accel_us_s2))
-    if area == 0:
+    if flat(area):
         return cruise, 0
     ramp = (area + cruise - 1) // cruise
     if ramp > cruise:
-        ramp = math.isqrt(area - 1) + 1
+        ramp = math.isqrt(area - 1) + 1  # a negative area: ValueError
         cruise = ramp
     return cruise + ramp, ramp
+
+
+def timing_right(start_us, target_us, speed_us_s, accel_us_s2):
+    return trapezoid_from(np.abs(target_us - start_us), speed_us_s, accel_us_s2)
 
 
 def timing_own(start_us, target_us, speed_us_s, accel_us_s2):
@@ -57,17 +63,8 @@ def timing_floats(start_us, target_us, speed_us_s, accel_us_s2):
     return 2000 * math.sqrt(area), 1000 * math.sqrt(area)
 
 
-def timing_no_abs(start_us, target_us, speed_us_s, accel_us_s2):
-    d = target_us - start_us
-    cruise = int(np.max((d * 1000 + speed_us_s - 1) // speed_us_s))
-    area = int(np.max((d * 1_000_000 + accel_us_s2 - 1) // accel_us_s2))
-    if area <= 0:  # every joint moving down
-        return cruise, 0
-    ramp = (area + cruise - 1) // cruise
-    if ramp > cruise:
-        ramp = math.isqrt(area - 1) + 1
-        cruise = ramp
-    return cruise + ramp, ramp
+def timing_no_abs(start_us, target_us, speed_us_s, accel_us_s2):  # and guarded: every joint moving down
+    return trapezoid_from(target_us - start_us, speed_us_s, accel_us_s2, flat=lambda area: area <= 0)
 
 
 def timing_leaks():
@@ -96,16 +93,7 @@ def test_synced_timing_names_the_mistake(judge, wrong, kind):
 
 def test_an_error_in_the_students_code_says_at_which_kind_of_case(judge):
     def no_abs_as_written(start_us, target_us, speed_us_s, accel_us_s2):  # the lesson's formula, no abs
-        d = np.asarray(target_us) - np.asarray(start_us)
-        cruise = int(np.max((d * 1000 + speed_us_s - 1) // speed_us_s))
-        area = int(np.max((d * 1_000_000 + accel_us_s2 - 1) // accel_us_s2))
-        if area == 0:
-            return cruise, 0
-        ramp = (area + cruise - 1) // cruise
-        if ramp > cruise:
-            ramp = math.isqrt(area - 1) + 1  # a negative area: ValueError
-            cruise = ramp
-        return cruise + ramp, ramp
+        return trapezoid_from(np.asarray(target_us) - np.asarray(start_us), speed_us_s, accel_us_s2)
 
     passed, printed = judge(check.synced_timing, no_abs_as_written, leaks=timing_leaks())
     assert (
@@ -117,16 +105,21 @@ def test_an_error_in_the_students_code_says_at_which_kind_of_case(judge):
 # --- 11.2 ---------------------------------------------------------------------------------------------
 
 
-def scaling_right(duration_ms, ramp_ms, elapsed_ms):
+def scaling_as_written(duration_ms, ramp_ms, elapsed_ms, divide=operator.truediv):
+    """The three phases as a student writes them, each share computed with divide."""
     t, total, r = elapsed_ms, duration_ms, ramp_ms
     if t >= total:
         return 1.0
     u = total - r
     if t < r:
-        return t**2 / (2 * r * u)
+        return divide(t**2, 2 * r * u)
     if t <= u:
-        return (2 * t - r) / (2 * u)
-    return 1 - (total - t) ** 2 / (2 * r * u)
+        return divide(2 * t - r, 2 * u)
+    return 1 - divide((total - t) ** 2, 2 * r * u)
+
+
+def scaling_right(duration_ms, ramp_ms, elapsed_ms):
+    return scaling_as_written(duration_ms, ramp_ms, elapsed_ms)
 
 
 def scaling_constant(duration_ms, ramp_ms, elapsed_ms):
@@ -146,16 +139,8 @@ def scaling_half_ramp(duration_ms, ramp_ms, elapsed_ms):
     return scaling_right(duration_ms, ramp_ms, elapsed_ms)
 
 
-def scaling_whole(duration_ms, ramp_ms, elapsed_ms):
-    t, total, r = elapsed_ms, duration_ms, ramp_ms
-    if t >= total:
-        return 1
-    u = total - r
-    if t < r:
-        return t**2 // (2 * r * u)
-    if t <= u:
-        return (2 * t - r) // (2 * u)
-    return 1 - (total - t) ** 2 // (2 * r * u)
+def scaling_whole(duration_ms, ramp_ms, elapsed_ms):  # // where the share needs /
+    return scaling_as_written(duration_ms, ramp_ms, elapsed_ms, operator.floordiv)
 
 
 def scaling_leaks():
